@@ -10,7 +10,9 @@ every 10 ms, as from a 100 Hz controller), side by side with
     piecewise between command changes, at a tolerance whose steady values after
     a step are within 0.5 % of the core's (checked and printed in the run), and
 (b) a plain per-thruster Python loop over floats implementing the same
-    equations and scheme as ``model.step`` (checked to agree with it).
+    equations and scheme as ``model.step`` (checked to agree with it), and
+(c) the model's own numpy reference path (``compiled=False``), which the core
+    uses without numba.
 
 Everything runs on one core in this process; no ROS process is started.
 Usage (from the repository root)::
@@ -43,6 +45,7 @@ import scipy  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
 from thruster_sim.config_files import load_thruster_parameters  # noqa: E402
+from thruster_sim.physics import kernel  # noqa: E402
 from thruster_sim.physics.model import (DEFAULT_STEP_S, HydraulicThrusterModel,  # noqa: E402
                                         ThrusterState)
 
@@ -133,9 +136,14 @@ def command_stream(count: int, duration_s: float, seed: int) -> np.ndarray:
     return commands
 
 
-def fleet_model(count: int) -> HydraulicThrusterModel:
-    """Return the model of ``count`` identical thrusters of the benchmarked type."""
-    return HydraulicThrusterModel(load_thruster_parameters(THRUSTER_TYPE), count=count)
+def fleet_model(count: int, compiled: bool | None = None) -> HydraulicThrusterModel:
+    """Return the model of ``count`` identical thrusters of the benchmarked type.
+
+    ``compiled`` as for HydraulicThrusterModel: None is what users get (the numba
+    kernel when installed), False the numpy reference path.
+    """
+    return HydraulicThrusterModel(load_thruster_parameters(THRUSTER_TYPE), count=count,
+                                  compiled=compiled)
 
 
 # -- method (core): the vectorised model ------------------------------------------------
@@ -445,8 +453,16 @@ def machine_lines() -> list:
         f'- Machine: `nproc` = {cores}, CPU "{cpu}", {platform.machine()}, '
         f'{platform.system()} {platform.release()}',
         f'- Software: Python {platform.python_version()}, numpy {np.__version__}, '
-        f'scipy {scipy.__version__}; {threads}',
+        f'scipy {scipy.__version__}, {kernel_line()}; {threads}',
     ]
+
+
+def kernel_line() -> str:
+    """Say which step path "core" is: the numba kernel (with its version) or numpy."""
+    if not kernel.available():
+        return 'core = numpy path (numba not installed or THRUSTER_SIM_NUMBA=0)'
+    import numba
+    return f'numba {numba.__version__} (core = compiled kernel)'
 
 
 def format_rate(value: float | None) -> str:
@@ -473,17 +489,19 @@ def results_table(results: dict) -> list:
         '| N | simulated s: core / solve_ivp / loop | core thruster-steps/s '
         '| core real-time factor '
         '| solve_ivp RK45 thruster-steps/s | Python loop thruster-steps/s '
-        '| core / solve_ivp | core / Python loop |',
-        '|---:|---:|---:|---:|---:|---:|---:|---:|',
+        '| core / solve_ivp | core / Python loop | numpy path thruster-steps/s '
+        '| core / numpy path |',
+        '|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|',
     ]
     for count, row in results.items():
-        core, ivp, loop = row['core'], row['ivp'], row['loop']
+        core, ivp, loop, reference = row['core'], row['ivp'], row['loop'], row['numpy']
         lines.append(
             f'| {count:,} | {" / ".join(format_duration(t) for t in (core, ivp, loop))} '
             f'| {format_rate(core.rate)} '
             f'| {core.real_time_factor:,.1f}x | {format_rate(ivp and ivp.rate)} '
             f'| {format_rate(loop and loop.rate)} | {format_ratio(core, ivp)} '
-            f'| {format_ratio(core, loop)} |')
+            f'| {format_ratio(core, loop)} | {format_rate(reference and reference.rate)} '
+            f'| {format_ratio(core, reference)} |')
     return lines
 
 
@@ -551,11 +569,17 @@ def measure_fleet(count: int, plan: Plan, rtol: float, seed: int,
     ``ivp_timing``, when given, is a solve_ivp timing already measured on this fleet.
     """
     model = fleet_model(count)
-    row = {'core': None, 'ivp': ivp_timing, 'loop': None}
+    row = {'core': None, 'ivp': ivp_timing, 'loop': None, 'numpy': None}
     commands = command_stream(count, plan.core_s[count], seed)
     warm_up(model, commands)
     row['core'] = Timing(count, len(commands) * COMMAND_PERIOD_S)
     row['core'].wall_s, _ = time_runs(lambda: run_core(model, commands), plan.repeats)
+    if model.compiled:
+        reference = fleet_model(count, compiled=False)
+        warm_up(reference, commands)
+        row['numpy'] = Timing(count, len(commands) * COMMAND_PERIOD_S)
+        row['numpy'].wall_s, _ = time_runs(lambda: run_core(reference, commands),
+                                           plan.repeats)
     del commands
     if ivp_timing is None and plan.ivp_s.get(count):
         commands = command_stream(count, plan.ivp_s[count], seed)

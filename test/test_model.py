@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from thruster_sim.physics import kernel
 from thruster_sim.physics.model import (DEFAULT_STEP_S, CommandError, HydraulicThrusterModel,
                                         ThrusterState)
 from thruster_sim.physics.steady_state import steady_state
@@ -17,16 +18,62 @@ PHYSICS = Path(__file__).resolve().parent.parent / 'thruster_sim' / 'physics'
 
 
 def test_physics_imports_numpy_only():
+    """numpy and the standard library only; numba is optional and only kernel.py asks for it."""
     allowed = {'numpy', 'math', 'dataclasses', 'typing', 'functools', '__future__'}
     for path in sorted(PHYSICS.glob('*.py')):
-        for node in ast.walk(ast.parse(path.read_text())):
+        tree = ast.parse(path.read_text())
+        top_level = set(tree.body)
+        for node in ast.walk(tree):
             if isinstance(node, ast.Import):
                 names = [alias.name.split('.')[0] for alias in node.names]
             elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 names = [node.module.split('.')[0]]
             else:
                 continue
-            assert set(names) <= allowed, f'{path.name} imports {names}'
+            extra = {'os'} | ({'numba'} if node not in top_level else set())
+            permitted = allowed | (extra if path.name == 'kernel.py' else set())
+            assert set(names) <= permitted, f'{path.name} imports {names}'
+
+
+def _random_voltages(rng, steps: int, count: int) -> np.ndarray:
+    """A 100 Hz random walk beyond +/-5 V (so the eq. 11 clamp acts), with bang-bang jumps."""
+    walk = np.cumsum(rng.normal(0.0, 1.5, (steps, count)), axis=0)
+    jumps = rng.random((steps, count)) < 0.05
+    return np.clip(np.where(jumps, rng.choice([-6.0, 6.0], (steps, count)), walk), -7, 7)
+
+
+@pytest.mark.skipif(not kernel.available(), reason='numba not installed')
+def test_compiled_kernel_equals_the_numpy_reference(horizontal, vertical):
+    """Both step paths do the same arithmetic: identical states to rounding, both types."""
+    leaky = vertical.replace(motor_leakage_coefficient_m3_per_s_Pa=2e-12)
+    params = [horizontal, vertical, leaky] * 3
+    voltages = _random_voltages(np.random.default_rng(5), 400, len(params))
+    compiled = HydraulicThrusterModel(params, compiled=True)
+    reference = HydraulicThrusterModel(params, compiled=False)
+    a, b = compiled.initial_state(), reference.initial_state()
+    for u in voltages:
+        compiled.step(a, u, DEFAULT_STEP_S, substeps=10)
+        reference.step(b, u, DEFAULT_STEP_S, substeps=10)
+    # one voltage per step, (k, N), as ThrusterBank drives it
+    compiled.step(a, voltages[:25])
+    reference.step(b, voltages[:25])
+    scale = np.array([5e-3, 3.2e7, 300.0])[:, None]
+    np.testing.assert_allclose(a.as_array() / scale, b.as_array() / scale, rtol=0, atol=1e-12)
+    assert np.abs(b.load_pressure_Pa).max() == pytest.approx(horizontal.supply_pressure_Pa)
+
+
+@pytest.mark.skipif(not kernel.available(), reason='numba not installed')
+def test_compiled_kernel_takes_any_state_arrays_and_the_default_uses_it(horizontal):
+    model = HydraulicThrusterModel(horizontal, count=4)
+    assert model.compiled                                   # numba is in the pinned set
+    reference = HydraulicThrusterModel(horizontal, count=4, compiled=False)
+    strided = np.zeros((3, 8))[:, ::2]                      # not contiguous: copied in and out
+    state = ThrusterState(strided[0], strided[1], strided[2])
+    expected = reference.initial_state()
+    model.step(state, [5.0, -3.0, 1.0, 0.0], substeps=200)
+    reference.step(expected, [5.0, -3.0, 1.0, 0.0], substeps=200)
+    np.testing.assert_allclose(state.as_array(), expected.as_array(), rtol=1e-12, atol=1e-12)
+    assert strided[2, 0] > 100.0                            # the caller's arrays were updated
 
 
 def test_one_call_steps_many_thrusters_as_each_alone(horizontal, vertical):

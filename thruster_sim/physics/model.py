@@ -28,6 +28,7 @@ from typing import Sequence
 
 import numpy as np
 
+from . import kernel
 from .parameters import ThrusterParameters
 from .propeller import KA470_19A_KQ, KA470_19A_KT, KA470_J_MAX, ka470_coefficient
 
@@ -110,8 +111,14 @@ class HydraulicThrusterModel:
     """
 
     def __init__(self, parameters: ThrusterParameters | Sequence[ThrusterParameters],
-                 count: int | None = None) -> None:
-        """Build the model for a sequence of parameter sets, or ``count`` copies of one."""
+                 count: int | None = None, compiled: bool | None = None) -> None:
+        """Build the model for a sequence of parameter sets, or ``count`` copies of one.
+
+        ``compiled`` chooses the step's inner loop: the numba kernel (True; an error
+        without numba), the numpy reference (False), or the kernel when available (None).
+        """
+        if compiled and not kernel.available():
+            raise RuntimeError('the compiled kernel needs numba (and THRUSTER_SIM_NUMBA not 0)')
         if isinstance(parameters, ThrusterParameters):
             parameters = [parameters] * (1 if count is None else int(count))
         elif count is not None and count != len(parameters):
@@ -161,6 +168,13 @@ class HydraulicThrusterModel:
         self._ka_mask = np.array([p.propeller_curve == 'ka4-70_19a' for p in self.parameters])
         self._pitch = column(lambda p: p.pitch_ratio)
         self._decay_cache: dict[float, np.ndarray] = {}
+        self.compiled = kernel.available() if compiled is None else bool(compiled)
+        # The kernel's (14, N) coefficient array; the numpy path's coefficients become views
+        # of its rows, so they are held once.
+        self._kernel_coefficients = kernel.coefficient_array(
+            {name: getattr(self, '_' + name) for name in kernel.COEFFICIENTS})
+        for row, name in enumerate(kernel.COEFFICIENTS):
+            setattr(self, '_' + name, self._kernel_coefficients[row])
 
     # -- construction helpers -------------------------------------------------------------
 
@@ -171,7 +185,8 @@ class HydraulicThrusterModel:
     def state_bytes_per_thruster(self) -> float:
         """Return the memory of the state plus the model's coefficients, per thruster."""
         arrays = [v for v in vars(self).values() if isinstance(v, np.ndarray)]
-        return (sum(a.nbytes for a in arrays) + self.initial_state().nbytes()) / self.count
+        owned = sum(a.nbytes for a in arrays if a.base is None)  # views are counted in their base
+        return (owned + self.initial_state().nbytes()) / self.count
 
     # -- inputs ---------------------------------------------------------------------------
 
@@ -267,14 +282,26 @@ class HydraulicThrusterModel:
         """
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             raise CommandError(f'dt_s must be a positive finite number, got {dt_s!r}')
-        targets = self.spool_target(voltage_V)
-        if targets.ndim == 1:
-            targets = (targets,) * int(substeps)
         inflow = None if inflow_speed_m_s is None else self._vector(
             inflow_speed_m_s, 'inflow_speed_m_s')
         if inflow is not None and not np.any(inflow):
             inflow = None
         decay = self._decay(float(dt_s))
+        if self.compiled and (inflow is None or not self._ka_mask.any()):
+            # The same arithmetic as below, as one compiled loop (kernel.py).
+            voltages = np.ascontiguousarray(self._vector(voltage_V, 'voltage_V', rows=True))
+            repeat = int(substeps) if voltages.ndim == 1 else 1
+            held = (state.spool_position_m, state.load_pressure_Pa, state.shaft_speed_rad_s)
+            work = [np.ascontiguousarray(a, dtype=float) for a in held]
+            kernel.step_kernel(*work, voltages.reshape(-1, self.count), repeat,
+                               self._kernel_coefficients, decay, float(dt_s))
+            for array, result in zip(held, work):
+                if array is not result:  # the state held other arrays than (N,) float64
+                    array[...] = result
+            return state
+        targets = self.spool_target(voltage_V)
+        if targets.ndim == 1:
+            targets = (targets,) * int(substeps)
         x, p, w = state.spool_position_m, state.load_pressure_Pa, state.shaft_speed_rad_s
         # Pressure and speed side by side in one (2, N) array, so that a Runge-Kutta stage
         # is one array operation for both; the row views are made once per call.
