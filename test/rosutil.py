@@ -114,13 +114,19 @@ class Probe(Node):
 
 
 def stream(probe: Probe, message_type, commands: dict, duration_s: float,
-           rate_hz: float = 100.0) -> None:
-    """Publish each topic's message at ``rate_hz`` for ``duration_s`` (a controller)."""
+           rate_hz: float = 100.0) -> int:
+    """Publish each topic's message at ``rate_hz`` for ``duration_s`` (a controller).
+
+    Returns how many messages went out on each topic.
+    """
     period = 1.0 / rate_hz
     end = time.monotonic() + duration_s
     next_time = time.monotonic()
+    sent = 0
     while time.monotonic() < end:
         for topic, message in commands.items():
             probe.publish(message_type, topic, message)
+        sent += 1
         next_time += period
         time.sleep(max(0.0, next_time - time.monotonic()))
+    return sent

@@ -105,15 +105,15 @@ def test_watchdog_ramps_to_zero_and_diagnostics_say_so(quantum):
 def test_nan_and_inf_are_rejected_and_the_last_command_holds(quantum):
     stream(quantum, Float64, thrust_command(['hfr'], 2000.0), duration_s=1.0)
     since = time.monotonic()
-    for bad in (math.nan, math.inf, -math.inf):   # 0.3 s in all: within cmd_timeout_s
-        stream(quantum, Float64, thrust_command(['hfr'], bad), duration_s=0.1)
+    sent = sum(stream(quantum, Float64, thrust_command(['hfr'], bad), duration_s=0.1)
+               for bad in (math.nan, math.inf, -math.inf))   # 0.3 s: within cmd_timeout_s
     hydraulics = quantum.messages('thrusters/hfr/hydraulics', since)
     assert all(h.data[FIELD['desired_thrust_N']] == 2000.0 for h in hydraulics)
     assert all(math.isfinite(v) for h in hydraulics for v in h.data)
     time.sleep(1.1)
     status = diagnostics(quantum, 'hfr', since)[-1]
     rejected = int({kv.key: kv.value for kv in status.values}['rejected_commands'])
-    assert rejected >= 27                        # 3 x 0.1 s at 100 Hz
+    assert sent >= 15 and rejected == sent       # every bad command counted (reliable QoS)
     stream(quantum, Float64, thrust_command(['hfr'], 0.0), duration_s=0.3)
 
 
