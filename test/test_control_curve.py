@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from thruster_sim.physics.control_curve import (PAPER_EQ16, curve_error, curve_for,
-                                                fit_control_curve, model_voltage_thrust_curve,
-                                                refit_control_curve)
+from thruster_sim.physics.control_curve import (PAPER_EQ16, ControlCurve, CurveBranch,
+                                                curve_error, curve_for, fit_control_curve,
+                                                model_voltage_thrust_curve, refit_control_curve)
 
 
 def test_thrust_unit_is_decanewton():
@@ -17,6 +17,27 @@ def test_thrust_unit_is_decanewton():
     assert PAPER_EQ16.voltage_for_thrust(1000.0) == pytest.approx(
         -2.4e-5 * 1e4 + 0.0145 * 100 + 0.442)
     assert PAPER_EQ16.max_thrust_N == 6000.0 and PAPER_EQ16.min_thrust_N == -6000.0
+
+
+def test_each_breakpoint_belongs_to_the_branch_below_it():
+    """Eq. (16)'s domains are closed above: 500 N is on the first branch, 500.01 N on the second."""
+    first, second, third = PAPER_EQ16.branches
+    for thrust_N, branch in ((500.0, first), (500.01, second), (1300.0, second),
+                             (1300.01, third), (6000.0, third)):
+        expected = branch.voltage(np.array(thrust_N / 10.0))
+        assert PAPER_EQ16.voltage_for_thrust(thrust_N) == pytest.approx(expected, abs=1e-12)
+        assert PAPER_EQ16.voltage_for_thrust(-thrust_N) == pytest.approx(-expected, abs=1e-12)
+
+
+def test_a_curve_with_its_own_negative_side_and_one_with_gaps():
+    forward = (CurveBranch(0.0, 100.0, 0.0, 0.04, 0.0), CurveBranch(100.0, 600.0, 0.0, 0.002, 3.8))
+    reverse = (CurveBranch(0.0, 400.0, 0.0, 0.0125, 0.0),)
+    curve = ControlCurve('asymmetric', forward, negative=reverse)
+    assert curve.voltage_for_thrust([1000.0, 2000.0]).tolist() == pytest.approx([4.0, 4.2])
+    assert curve.voltage_for_thrust([-2000.0, -9000.0]).tolist() == pytest.approx([-2.5, -5.0])
+    assert curve.min_thrust_N == -4000.0
+    with pytest.raises(ValueError, match='each starting where the last ended'):
+        ControlCurve('gap', (forward[0], CurveBranch(120.0, 600.0, 0.0, 0.002, 3.8)))
 
 
 def test_negative_thrust_is_odd_and_domain_is_clamped():

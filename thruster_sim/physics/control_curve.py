@@ -53,6 +53,17 @@ class ControlCurve:
     branches: tuple[CurveBranch, ...]
     negative: tuple[CurveBranch, ...] | None = None
 
+    def __post_init__(self) -> None:
+        """Check that each side's branches run from 0 upwards without gaps, as eq. (16)'s do."""
+        for label, side in (('branches', self.branches), ('negative', self.negative)):
+            if side is None:
+                continue
+            ends = [(branch.lower_daN, branch.upper_daN) for branch in side]
+            lowers_ok = [lower for lower, _ in ends] == [0.0] + [upper for _, upper in ends][:-1]
+            if not ends or not lowers_ok or any(upper <= lower for lower, upper in ends):
+                raise ValueError(f'control curve {self.name!r}: {label} must run from 0 daN '
+                                 f'upwards, each starting where the last ended; got {ends}')
+
     @property
     def max_thrust_N(self) -> float:
         """The end of the positive domain, in newtons."""
@@ -65,24 +76,33 @@ class ControlCurve:
         return -side[-1].upper_daN / DAN_PER_N
 
     @staticmethod
+    @functools.lru_cache(maxsize=32)
+    def _coefficients(side: tuple[CurveBranch, ...]) -> tuple[np.ndarray, ...]:
+        """Return the upper ends and a, b, c of a side's branches as arrays."""
+        return tuple(np.array([getattr(branch, name) for branch in side])
+                     for name in ('upper_daN', 'a', 'b', 'c'))
+
+    @staticmethod
     def _side(branches: Sequence[CurveBranch], thrust_daN: np.ndarray) -> np.ndarray:
-        t = np.clip(thrust_daN, 0.0, branches[-1].upper_daN)
-        out = np.zeros_like(t)
-        # The lowest branch includes its lower end (0 <= T_a <= 50 in eq. 16).
-        for index, branch in enumerate(branches):
-            inside = (t <= branch.upper_daN) & ((t > branch.lower_daN) if index else
-                                                 (t >= branch.lower_daN))
-            out = np.where(inside, branch.voltage(t), out)
-        return out
+        upper, a, b, c = ControlCurve._coefficients(tuple(branches))
+        t = np.minimum(np.maximum(thrust_daN, 0.0), upper[-1])  # np.clip, without its overhead
+        # Branch k holds lower_k < T <= upper_k, the lowest also T = 0 (0 <= T_a <= 50 in
+        # eq. 16): the first branch whose upper end is >= T. One lookup, whatever the count.
+        k = np.searchsorted(upper, t)
+        return (a[k] * t + b[k]) * t + c[k]
 
     def voltage_for_thrust(self, thrust_N) -> np.ndarray:
         """Return the control voltage u_v = f(T) for desired thrust in newtons (eq. 16)."""
         thrust = np.asarray(thrust_N, dtype=float)
-        if not np.all(np.isfinite(thrust)):
+        if not np.isfinite(thrust).all():
             raise ValueError('thrust_N must be finite')
         t_daN = thrust * DAN_PER_N
+        if self.negative is None:
+            # The odd extension: f(-T) = -f(T), one evaluation on |T|.
+            voltage = self._side(self.branches, np.abs(t_daN))
+            return np.where(t_daN >= 0.0, voltage, -voltage)
         positive = self._side(self.branches, t_daN)
-        negative = -self._side(self.negative or self.branches, -t_daN)
+        negative = -self._side(self.negative, -t_daN)
         return np.where(t_daN >= 0.0, positive, negative)
 
     @staticmethod

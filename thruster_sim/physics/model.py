@@ -45,6 +45,15 @@ DEFAULT_STEP_S = 1e-3
 _TWO_PI = 2.0 * math.pi
 
 
+def _clip(values: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """Return ``values`` clipped to +/- ``limit`` (limit >= 0).
+
+    The same as np.clip(values, -limit, limit), at a fraction of its cost on a few
+    thrusters: np.clip's Python-level argument handling costs more than the work.
+    """
+    return np.minimum(np.maximum(values, -limit), limit)
+
+
 class CommandError(ValueError):
     """A command (voltage, inflow speed or step size) is not usable: NaN, inf or wrong shape."""
 
@@ -199,7 +208,7 @@ class HydraulicThrusterModel:
                 (rows and array.ndim == 2 and array.shape[1] == self.count)):
             expected = f'({self.count},)' + (f' or (k, {self.count})' if rows else '')
             raise CommandError(f'{name} must have shape {expected}, got {array.shape}')
-        if not np.all(np.isfinite(array)):
+        if not np.isfinite(array).all():
             bad = np.unique(np.nonzero(~np.isfinite(array))[-1]).tolist()
             raise CommandError(f'{name} is not finite for thruster index(es) {bad}')
         return array
@@ -209,9 +218,9 @@ class HydraulicThrusterModel:
 
         ``voltage_V`` has shape (N,), or (k, N) for k successive steps.
         """
-        u = np.clip(self._vector(voltage_V, 'voltage_V', rows=True), -self._u_max, self._u_max)
-        current = np.clip(self._amp_gain * u, -self._current_max, self._current_max)
-        return np.clip(self._valve_gain * current, -self._spool_max, self._spool_max)
+        u = _clip(self._vector(voltage_V, 'voltage_V', rows=True), self._u_max)
+        current = _clip(self._amp_gain * u, self._current_max)
+        return _clip(self._valve_gain * current, self._spool_max)
 
     # -- propeller ------------------------------------------------------------------------
 
@@ -367,13 +376,13 @@ class HydraulicThrusterModel:
         raw = self._vector(voltage_V, 'voltage_V')
         inflow = None if inflow_speed_m_s is None else self._vector(
             inflow_speed_m_s, 'inflow_speed_m_s')
-        u = np.clip(raw, -self._u_max, self._u_max)
+        u = _clip(raw, self._u_max)
         current_raw = self._amp_gain * u
-        current = np.clip(current_raw, -self._current_max, self._current_max)
+        current = _clip(current_raw, self._current_max)
         x, w = state.spool_position_m, state.shaft_speed_rad_s
-        p = np.clip(state.load_pressure_Pa, self._p_min, self._p_max)
+        p = _clip(state.load_pressure_Pa, self._p_max)
         q_raw = self._kq * x - self._kc * p
-        q_valve = np.clip(q_raw, -self._q_max, self._q_max)
+        q_valve = _clip(q_raw, self._q_max)
         # The flow through the motor is what its displacement swallows plus its internal
         # leakage (eq. 3 without the compression term). In steady state it equals the valve
         # flow Q_L; in a transient Q_L also compresses oil, and at the supply clamp the

@@ -139,20 +139,24 @@ class ThrusterBank:
         # The rate limit of eq. (15), applied at every physics step: d_k = d_0 + clip(...).
         k = np.arange(1, steps + 1)[:, None]
         reach = self.max_rate_N_per_s * self.physics_dt_s * k
-        ramp = self.desired_thrust_N + np.clip(self.target - self.desired_thrust_N, -reach, reach)
+        step = np.minimum(np.maximum(self.target - self.desired_thrust_N, -reach), reach)
+        ramp = self.desired_thrust_N + step
         self.rate_limited = np.abs(self.target - self.desired_thrust_N) > reach[0] * (1 + 1e-12)
         voltages = np.empty_like(ramp)
         for curve, columns in self._curve_groups:
             voltages[:, columns] = curve.voltage_for_thrust(ramp[:, columns])
-        open_loop = self.voltage_mode
-        voltages[:, open_loop] = self.target[open_loop]
-        voltages[:, ~self.enabled] = 0.0
-        self.desired_thrust_N = np.where(open_loop, np.nan, ramp[-1])
-        if open_loop.any():
+        open_loop, disabled = self.voltage_mode, ~self.enabled
+        # (masked assignments only where needed: each costs more than the arithmetic here)
+        any_open, any_disabled = bool(open_loop.any()), bool(disabled.any())
+        self.desired_thrust_N = ramp[-1].copy()
+        if any_open:
+            voltages[:, open_loop] = self.target[open_loop]
             self.desired_thrust_N[open_loop] = [
                 float(self.curves[i].thrust_for_voltage(self.target[i]))
                 for i in np.flatnonzero(open_loop)]
-        self.desired_thrust_N[~self.enabled] = 0.0
+        if any_disabled:
+            voltages[:, disabled] = 0.0
+            self.desired_thrust_N[disabled] = 0.0
         self.rate_limited &= ~open_loop & self.enabled
         try:
             self.model.step(self.state, voltages, self.physics_dt_s)
