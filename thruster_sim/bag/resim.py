@@ -42,7 +42,7 @@ from ..layout import LayoutError, ThrusterMount, VehicleLayout, load_layout
 from ..physics.control_curve import CURVE_CHOICES, curve_for
 from ..physics.parameters import ParameterError, ThrusterParameters
 from ..physics.thruster_bank import ThrusterBank
-from ..ros.messages import HYDRAULICS_FIELDS, HYDRAULICS_LABEL, limit_mask
+from ..ros.messages import HYDRAULICS_FIELDS, HYDRAULICS_LABEL, LIMIT_BITS
 from .arguments import non_negative, positive
 from .errors import BagError
 from .reading import BagMessage, BagReader, BagTopic, open_bag, relative_s
@@ -300,7 +300,14 @@ def _bag_commands(bag: BagReader, layout: VehicleLayout,
 
 
 class FleetOutputs:
-    """Builds and writes the messages the fleet's nodes publish for one period."""
+    """Builds and writes the messages the fleet's nodes publish for one period.
+
+    Speed (issue 4): the 25 messages of a period are built once, here, and only their
+    numbers change from one period to the next.  All headers share one stamp; the joint
+    states' and hydraulics' arrays are views into two tables filled a column at a time
+    from the bank's arrays, so a period costs a few numpy assignments, the rosbags
+    serialiser and the rosbags writer, and no per-message object construction.
+    """
 
     def __init__(self, writer: Writer, typestore, layout: VehicleLayout, namespace: str) -> None:
         self.writer, self.typestore, self.layout = writer, typestore, layout
@@ -318,72 +325,103 @@ class FleetOutputs:
         self.body_connection = writer.add_connection(
             f'{namespace}body_wrench', WRENCH_STAMPED, typestore=typestore,
             offered_qos_profiles=[FLEET_QOS])
-        self.shaft_angle_rad = [0.0] * len(layout.names)
+        n = len(layout.names)
+        self.shaft_angle_rad = [0.0] * n
         self.handedness = np.array([m.propeller_handedness for m in layout.thrusters], float)
         self._configuration = layout.configuration_matrix()
         self._torque = layout.torque_matrix()
         types = self.types
-        self._layout_message = types['std_msgs/msg/MultiArrayLayout'](
+        self._stamp = types['builtin_interfaces/msg/Time'](sec=0, nanosec=0)
+        layout_message = types['std_msgs/msg/MultiArrayLayout'](
             dim=[types['std_msgs/msg/MultiArrayDimension'](
                 label=HYDRAULICS_LABEL, size=len(HYDRAULICS_FIELDS),
                 stride=len(HYDRAULICS_FIELDS))], data_offset=0)
+        #: Rows (position, velocity, effort) of every thruster's one-joint JointState.
+        self._joint = np.zeros((3, n))
+        #: Row i is thruster i's hydraulics data, in HYDRAULICS_FIELDS order.
+        self._hydraulics = np.zeros((n, len(HYDRAULICS_FIELDS)))
+        self._wrenches = [self._wrench(mount.name) for mount in layout.thrusters]
+        self._joint_states = [
+            types[JOINT_STATE](header=types['std_msgs/msg/Header'](stamp=self._stamp,
+                                                                   frame_id=''),
+                               name=[f'{mount.name}_joint'], position=self._joint[0, i:i + 1],
+                               velocity=self._joint[1, i:i + 1], effort=self._joint[2, i:i + 1])
+            for i, mount in enumerate(layout.thrusters)]
+        hydraulics = [types[FLOAT64_MULTI_ARRAY](layout=layout_message,
+                                                 data=self._hydraulics[i]) for i in range(n)]
+        self._body = self._wrench(layout.frame_id)
+        #: (connection, message) in the order the fleet's nodes publish them.
+        self._messages = [pair for i, (wrench_c, joint_c, hydraulics_c) in
+                          enumerate(self.connections)
+                          for pair in ((wrench_c, self._wrenches[i]),
+                                       (joint_c, self._joint_states[i]),
+                                       (hydraulics_c, hydraulics[i]))]
+        self._messages.append((self.body_connection, self._body))
+        self._messages = [(c, m, m.__msgtype__) for c, m in self._messages]
+        index = {name: k for k, name in enumerate(HYDRAULICS_FIELDS)}
+        self._columns = [index[name] for name in (
+            'u_v_V', 'i_v_A', 'x_v_m', 'q_valve_m3s', 'q_motor_m3s', 'p_load_Pa', 'm_motor_Nm',
+            'omega_rads', 'n_rpm', 'm_prop_Nm', 'thrust_N')]
+        self._time_column, self._desired_column, self._limits_column = (
+            index['t_s'], index['desired_thrust_N'], index['limits'])
 
-    def _wrench(self, stamp, frame_id: str, force, torque):
+    def _wrench(self, frame_id: str):
+        """A WrenchStamped on the shared stamp, all zero."""
         types = self.types
         vector = types['geometry_msgs/msg/Vector3']
         return types[WRENCH_STAMPED](
-            header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=frame_id),
-            wrench=types['geometry_msgs/msg/Wrench'](
-                force=vector(x=force[0], y=force[1], z=force[2]),
-                torque=vector(x=torque[0], y=torque[1], z=torque[2])))
+            header=types['std_msgs/msg/Header'](stamp=self._stamp, frame_id=frame_id),
+            wrench=types['geometry_msgs/msg/Wrench'](force=vector(x=0.0, y=0.0, z=0.0),
+                                                     torque=vector(x=0.0, y=0.0, z=0.0)))
 
-    def _write(self, connection, time_ns: int, message) -> None:
-        self.writer.write(connection, time_ns,
-                          self.typestore.serialize_cdr(message, message.__msgtype__))
-        self.count += 1
+    @staticmethod
+    def limits(bank: ThrusterBank, outputs) -> np.ndarray:
+        """Every thruster's ``limits`` bit mask (LIMIT_BITS), as the thruster nodes set it."""
+        stale = bank.stale & np.isfinite(bank.last_command_s)
+        active = (('command_saturated', bank.saturated), ('rate_limited', bank.rate_limited),
+                  ('current_limited', outputs.current_limited),
+                  ('flow_limited', outputs.flow_limited),
+                  ('pressure_limited', outputs.pressure_limited),
+                  ('speed_limited', outputs.speed_limited), ('command_stale', stale),
+                  ('disabled', ~bank.enabled))
+        mask = np.zeros(bank.count, dtype=np.int64)
+        for name, on in active:
+            mask[on] += LIMIT_BITS[name]
+        return mask
 
     def publish(self, bank: ThrusterBank, time_ns: int, period_s: float) -> None:
         """Write every thruster's wrench, joint state and hydraulics, then the body wrench."""
-        types = self.types
         outputs = bank.outputs()
-        stamp = types['builtin_interfaces/msg/Time'](sec=time_ns // 10 ** 9,
-                                                     nanosec=time_ns % 10 ** 9)
-        time_s = time_ns * 1e-9
+        self._stamp.sec, self._stamp.nanosec = divmod(time_ns, 10 ** 9)
         # As the thruster nodes: the water's torque on the propeller acts on the vehicle
         # about the thruster axis against the rotation, -M for a right-handed propeller.
         axial_torque = -self.handedness * outputs.m_prop_Nm
-        for i, (mount, (wrench_c, joint_c, hydraulics_c)) in enumerate(
-                zip(self.layout.thrusters, self.connections)):
-            thrust, omega = float(outputs.thrust_N[i]), float(outputs.omega_rads[i])
-            self._write(wrench_c, time_ns, self._wrench(
-                stamp, mount.name, (thrust, 0.0, 0.0), (float(axial_torque[i]), 0.0, 0.0)))
-            self.shaft_angle_rad[i] = math.remainder(
-                self.shaft_angle_rad[i] + omega * period_s, 2 * math.pi)
-            self._write(joint_c, time_ns, types[JOINT_STATE](
-                header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=''),
-                name=[f'{mount.name}_joint'], position=np.array([self.shaft_angle_rad[i]]),
-                velocity=np.array([omega]), effort=np.array([float(outputs.m_motor_Nm[i])])))
-            stale = bool(bank.stale[i] and math.isfinite(bank.last_command_s[i]))
-            mask = limit_mask(
-                command_saturated=bool(bank.saturated[i]),
-                rate_limited=bool(bank.rate_limited[i]),
-                current_limited=bool(outputs.current_limited[i]),
-                flow_limited=bool(outputs.flow_limited[i]),
-                pressure_limited=bool(outputs.pressure_limited[i]),
-                speed_limited=bool(outputs.speed_limited[i]),
-                command_stale=stale, disabled=not bool(bank.enabled[i]))
-            data = np.array([
-                time_s, outputs.u_v_V[i], outputs.i_v_A[i], outputs.x_v_m[i],
-                outputs.q_valve_m3s[i], outputs.q_motor_m3s[i], outputs.p_load_Pa[i],
-                outputs.m_motor_Nm[i], omega, outputs.n_rpm[i], outputs.m_prop_Nm[i], thrust,
-                bank.desired_thrust_N[i], float(mask)], dtype=np.float64)
-            self._write(hydraulics_c, time_ns, types[FLOAT64_MULTI_ARRAY](
-                layout=self._layout_message, data=data))
+        omega = outputs.omega_rads.tolist()
+        angle = self.shaft_angle_rad
+        for i, w in enumerate(omega):
+            angle[i] = math.remainder(angle[i] + w * period_s, 2 * math.pi)
+        for wrench, thrust, torque in zip(self._wrenches, outputs.thrust_N.tolist(),
+                                          axial_torque.tolist()):
+            wrench.wrench.force.x, wrench.wrench.torque.x = thrust, torque
+        joint = self._joint
+        joint[0], joint[1], joint[2] = angle, outputs.omega_rads, outputs.m_motor_Nm
+        table = self._hydraulics
+        table[:, self._time_column] = time_ns * 1e-9
+        for column, values in zip(self._columns, (
+                outputs.u_v_V, outputs.i_v_A, outputs.x_v_m, outputs.q_valve_m3s,
+                outputs.q_motor_m3s, outputs.p_load_Pa, outputs.m_motor_Nm, outputs.omega_rads,
+                outputs.n_rpm, outputs.m_prop_Nm, outputs.thrust_N)):
+            table[:, column] = values
+        table[:, self._desired_column] = bank.desired_thrust_N
+        table[:, self._limits_column] = self.limits(bank, outputs)
         # As the supervisor: forces and moments about base_link's origin of all wrenches.
-        body = self._configuration @ outputs.thrust_N + self._torque @ axial_torque
-        self._write(self.body_connection, time_ns, self._wrench(
-            stamp, self.layout.frame_id, (float(body[0]), float(body[1]), float(body[2])),
-            (float(body[3]), float(body[4]), float(body[5]))))
+        body = (self._configuration @ outputs.thrust_N + self._torque @ axial_torque).tolist()
+        force, torque = self._body.wrench.force, self._body.wrench.torque
+        force.x, force.y, force.z, torque.x, torque.y, torque.z = body
+        write, serialize = self.writer.write, self.typestore.serialize_cdr
+        for connection, message, msgtype in self._messages:
+            write(connection, time_ns, serialize(message, msgtype))
+        self.count += len(self._messages)
 
 
 @dataclass(frozen=True)
