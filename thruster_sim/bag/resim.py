@@ -22,6 +22,7 @@ import argparse
 import fnmatch
 import json
 import math
+import operator
 import shutil
 import signal
 import sys
@@ -299,6 +300,46 @@ def _bag_commands(bag: BagReader, layout: VehicleLayout,
     return present
 
 
+class _SerializedPeriod:
+    """The CDR of a fixed set of messages, serialised again and again into one buffer.
+
+    What ``typestore.serialize_cdr`` does, minus its per-call work: every message keeps
+    its size (its strings and arrays keep their lengths, only numbers change), so each has
+    a fixed slice of one buffer with the encapsulation header written once, and the
+    typestore's own generated serialiser fills the rest.  ``serialize`` returns views of
+    the buffer: they hold the data until the next call (rosbags' writer copies it).
+    """
+
+    def __init__(self, typestore, messages) -> None:
+        little_endian = sys.byteorder == 'little'
+        self._typestore = typestore
+        self._sizes = []
+        plan, offset = [], 0
+        for connection, message in messages:
+            msgdef = typestore.get_msgdef(message.__msgtype__)
+            size = 4 + msgdef.getsize_cdr(0, message, typestore)
+            serializer = msgdef.serialize_cdr_le if little_endian else msgdef.serialize_cdr_be
+            plan.append((connection, message, serializer, offset, size))
+            offset += size
+        self.buffer = bytearray(offset)
+        view = memoryview(self.buffer)
+        self._jobs = []
+        for connection, message, serializer, start, size in plan:
+            view[start:start + 2] = bytes((0, little_endian))   # CDR_LE or CDR_BE, options 0
+            self._jobs.append((serializer, view[start + 4:start + size], message, connection,
+                               view[start:start + size].toreadonly(), size))
+
+    def serialize(self) -> list[tuple[object, memoryview]]:
+        """Serialise every message as it stands now: [(connection, CDR bytes)]."""
+        typestore = self._typestore
+        out = []
+        for serializer, body, message, connection, data, size in self._jobs:
+            if serializer(body, 0, message, typestore) + 4 != size:
+                raise RuntimeError(f'{message.__msgtype__} changed its serialised size')
+            out.append((connection, data))
+        return out
+
+
 class FleetOutputs:
     """Builds and writes the messages the fleet's nodes publish for one period.
 
@@ -357,13 +398,12 @@ class FleetOutputs:
                                        (joint_c, self._joint_states[i]),
                                        (hydraulics_c, hydraulics[i]))]
         self._messages.append((self.body_connection, self._body))
-        self._messages = [(c, m, m.__msgtype__) for c, m in self._messages]
-        index = {name: k for k, name in enumerate(HYDRAULICS_FIELDS)}
-        self._columns = [index[name] for name in (
-            'u_v_V', 'i_v_A', 'x_v_m', 'q_valve_m3s', 'q_motor_m3s', 'p_load_Pa', 'm_motor_Nm',
-            'omega_rads', 'n_rpm', 'm_prop_Nm', 'thrust_N')]
-        self._time_column, self._desired_column, self._limits_column = (
-            index['t_s'], index['desired_thrust_N'], index['limits'])
+        self._serialized = _SerializedPeriod(typestore, self._messages)
+        # t_s, then the outputs' own fields, then desired_thrust_N and limits (messages.py).
+        assert HYDRAULICS_FIELDS[0] == 't_s' and HYDRAULICS_FIELDS[-2:] == (
+            'desired_thrust_N', 'limits')
+        self._output_fields = operator.attrgetter(*HYDRAULICS_FIELDS[1:-2])
+        self._limit_bits = np.array(list(LIMIT_BITS.values()), dtype=np.int64)
 
     def _wrench(self, frame_id: str):
         """A WrenchStamped on the shared stamp, all zero."""
@@ -374,20 +414,16 @@ class FleetOutputs:
             wrench=types['geometry_msgs/msg/Wrench'](force=vector(x=0.0, y=0.0, z=0.0),
                                                      torque=vector(x=0.0, y=0.0, z=0.0)))
 
-    @staticmethod
-    def limits(bank: ThrusterBank, outputs) -> np.ndarray:
+    def limits(self, bank: ThrusterBank, outputs) -> np.ndarray:
         """Every thruster's ``limits`` bit mask (LIMIT_BITS), as the thruster nodes set it."""
-        stale = bank.stale & np.isfinite(bank.last_command_s)
-        active = (('command_saturated', bank.saturated), ('rate_limited', bank.rate_limited),
-                  ('current_limited', outputs.current_limited),
-                  ('flow_limited', outputs.flow_limited),
-                  ('pressure_limited', outputs.pressure_limited),
-                  ('speed_limited', outputs.speed_limited), ('command_stale', stale),
-                  ('disabled', ~bank.enabled))
-        mask = np.zeros(bank.count, dtype=np.int64)
-        for name, on in active:
-            mask[on] += LIMIT_BITS[name]
-        return mask
+        active = {'command_saturated': bank.saturated, 'rate_limited': bank.rate_limited,
+                  'current_limited': outputs.current_limited,
+                  'flow_limited': outputs.flow_limited,
+                  'pressure_limited': outputs.pressure_limited,
+                  'speed_limited': outputs.speed_limited,
+                  'command_stale': bank.stale & np.isfinite(bank.last_command_s),
+                  'disabled': ~bank.enabled}
+        return self._limit_bits @ np.array([active[name] for name in LIMIT_BITS])
 
     def publish(self, bank: ThrusterBank, time_ns: int, period_s: float) -> None:
         """Write every thruster's wrench, joint state and hydraulics, then the body wrench."""
@@ -403,24 +439,19 @@ class FleetOutputs:
         for wrench, thrust, torque in zip(self._wrenches, outputs.thrust_N.tolist(),
                                           axial_torque.tolist()):
             wrench.wrench.force.x, wrench.wrench.torque.x = thrust, torque
-        joint = self._joint
-        joint[0], joint[1], joint[2] = angle, outputs.omega_rads, outputs.m_motor_Nm
-        table = self._hydraulics
-        table[:, self._time_column] = time_ns * 1e-9
-        for column, values in zip(self._columns, (
-                outputs.u_v_V, outputs.i_v_A, outputs.x_v_m, outputs.q_valve_m3s,
-                outputs.q_motor_m3s, outputs.p_load_Pa, outputs.m_motor_Nm, outputs.omega_rads,
-                outputs.n_rpm, outputs.m_prop_Nm, outputs.thrust_N)):
-            table[:, column] = values
-        table[:, self._desired_column] = bank.desired_thrust_N
-        table[:, self._limits_column] = self.limits(bank, outputs)
+        self._joint[:] = angle, outputs.omega_rads, outputs.m_motor_Nm
+        table = self._hydraulics.T   # row k: field k of every thruster
+        table[0] = time_ns * 1e-9
+        table[1:-2] = self._output_fields(outputs)
+        table[-2] = bank.desired_thrust_N
+        table[-1] = self.limits(bank, outputs)
         # As the supervisor: forces and moments about base_link's origin of all wrenches.
         body = (self._configuration @ outputs.thrust_N + self._torque @ axial_torque).tolist()
         force, torque = self._body.wrench.force, self._body.wrench.torque
         force.x, force.y, force.z, torque.x, torque.y, torque.z = body
-        write, serialize = self.writer.write, self.typestore.serialize_cdr
-        for connection, message, msgtype in self._messages:
-            write(connection, time_ns, serialize(message, msgtype))
+        write = self.writer.write
+        for connection, data in self._serialized.serialize():
+            write(connection, time_ns, data)
         self.count += len(self._messages)
 
 
