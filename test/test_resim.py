@@ -150,6 +150,44 @@ def test_messages_follow_the_fleets_conventions(step):
     assert got == pytest.approx(expected.tolist(), abs=1e-9)
 
 
+def test_every_message_is_what_the_typestore_serialises(step):
+    # resim serialises into a reused buffer: the bytes must be serialize_cdr's, message by
+    # message (the 200 commands copied, 25 outputs x 200 ticks).
+    directory, _, _ = step
+    count = 0
+    with Reader(directory / 'resim') as reader:
+        for connection, _, data in reader.messages():
+            message = TYPESTORE.deserialize_cdr(data, connection.msgtype)
+            assert bytes(TYPESTORE.serialize_cdr(message, connection.msgtype)) == bytes(data), \
+                connection.topic
+            count += 1
+    assert count == (len(OUTPUT_TOPICS) + 1) * 200
+
+
+def test_joint_position_is_the_shaft_speed_integrated_per_period(step):
+    _, topics, _ = step
+    rows = topics['/thrusters/hfl/joint_state']
+    position = np.array([m['position'][0] for _, m in rows])
+    velocity = np.array([m['velocity'][0] for _, m in rows])
+    assert velocity.max() > 50.0                          # the shaft turns: rad/s
+    assert np.all(np.abs(position) <= np.pi)              # wrapped to [-pi, pi]
+    wrapped = np.remainder(position[1:] - position[:-1] - velocity[1:] * 0.01 + np.pi,
+                           2 * np.pi) - np.pi
+    assert np.max(np.abs(wrapped)) < 1e-9
+    assert position[0] == 0.0                             # the first tick has no period
+
+
+def test_limits_mask_of_a_disabled_thruster(step, tmp_path):
+    topics = run(tmp_path, 'disabled', '--set', 'hfl.enabled=false', bag=step[0] / 'step',
+                 only=['/thrusters/hfl/hydraulics', '/thrusters/hfr/hydraulics',
+                       '/thrusters/hfl/thrust_wrench'])
+    _, limits = series(topics, '/thrusters/hfl/hydraulics', lambda m: m['data'][FIELD['limits']])
+    assert np.all(limits == LIMIT_BITS['disabled'])       # and nothing else: commands are fresh
+    _, other = series(topics, '/thrusters/hfr/hydraulics', lambda m: m['data'][FIELD['limits']])
+    assert np.all(other == 0.0)                           # never commanded: not stale
+    assert np.all(series(topics, '/thrusters/hfl/thrust_wrench', thrust)[1] == 0.0)
+
+
 def test_two_runs_give_the_same_messages(step, tmp_path):
     # The installed executable's run against one in this process.
     _, reference, _ = step
