@@ -855,16 +855,16 @@ def resim_profile(bag: Path, work: Path, duration_s: float) -> dict:
         return cumulative.get((file_name, function), 0.0)
 
     total = inclusive('resim.py', 'run')
-    serialize = sum(cum for (_, function), cum in cumulative.items()
-                    if function == 'serialize_cdr')
     parts = {
         'physics: `ThrusterBank.advance`': inclusive('thruster_bank.py', 'advance'),
+        '&nbsp;&nbsp;of which `model.step`': inclusive('model.py', 'step'),
+        '&nbsp;&nbsp;of which the control curve u_v = f(T)':
+            inclusive('control_curve.py', 'voltage_for_thrust'),
         'output messages: `FleetOutputs.publish` (all of it)': inclusive('resim.py', 'publish'),
         '&nbsp;&nbsp;of which `ThrusterBank.outputs`': inclusive('thruster_bank.py', 'outputs'),
-        '&nbsp;&nbsp;of which `FleetOutputs._write` (serialise + write)':
-            inclusive('resim.py', '_write'),
+        '&nbsp;&nbsp;of which serialising (rosbags\' generated CDR functions)':
+            inclusive('resim.py', 'serialize'),
         'commands: decode + copy (`Resimulation._apply`)': inclusive('resim.py', '_apply'),
-        'every `serialize_cdr` (rosbags)': serialize,
         'every rosbags `Writer.write` (outputs and copied commands)':
             inclusive('writer.py', 'write'),
     }
