@@ -313,7 +313,6 @@ class _SerializedPeriod:
     def __init__(self, typestore, messages) -> None:
         little_endian = sys.byteorder == 'little'
         self._typestore = typestore
-        self._sizes = []
         plan, offset = [], 0
         for connection, message in messages:
             msgdef = typestore.get_msgdef(message.__msgtype__)
@@ -345,9 +344,9 @@ class FleetOutputs:
 
     Speed (issue 4): the 25 messages of a period are built once, here, and only their
     numbers change from one period to the next.  All headers share one stamp; the joint
-    states' and hydraulics' arrays are views into two tables filled a column at a time
-    from the bank's arrays, so a period costs a few numpy assignments, the rosbags
-    serialiser and the rosbags writer, and no per-message object construction.
+    states' and hydraulics' arrays are views into two tables filled from the bank's arrays
+    a field at a time, so a period costs a few numpy assignments, the typestore's
+    serialiser (into one reused buffer) and the rosbags writer, and builds no message.
     """
 
     def __init__(self, writer: Writer, typestore, layout: VehicleLayout, namespace: str) -> None:
