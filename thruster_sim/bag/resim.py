@@ -22,6 +22,7 @@ import argparse
 import fnmatch
 import json
 import math
+import operator
 import shutil
 import signal
 import sys
@@ -42,7 +43,7 @@ from ..layout import LayoutError, ThrusterMount, VehicleLayout, load_layout
 from ..physics.control_curve import CURVE_CHOICES, curve_for
 from ..physics.parameters import ParameterError, ThrusterParameters
 from ..physics.thruster_bank import ThrusterBank
-from ..ros.messages import HYDRAULICS_FIELDS, HYDRAULICS_LABEL, limit_mask
+from ..ros.messages import HYDRAULICS_FIELDS, HYDRAULICS_LABEL, LIMIT_BITS
 from .arguments import non_negative, positive
 from .errors import BagError
 from .reading import BagMessage, BagReader, BagTopic, open_bag, relative_s
@@ -299,8 +300,54 @@ def _bag_commands(bag: BagReader, layout: VehicleLayout,
     return present
 
 
+class _SerializedPeriod:
+    """The CDR of a fixed set of messages, serialised again and again into one buffer.
+
+    What ``typestore.serialize_cdr`` does, minus its per-call work: every message keeps
+    its size (its strings and arrays keep their lengths, only numbers change), so each has
+    a fixed slice of one buffer with the encapsulation header written once, and the
+    typestore's own generated serialiser fills the rest.  ``serialize`` returns views of
+    the buffer: they hold the data until the next call (rosbags' writer copies it).
+    """
+
+    def __init__(self, typestore, messages) -> None:
+        little_endian = sys.byteorder == 'little'
+        self._typestore = typestore
+        plan, offset = [], 0
+        for connection, message in messages:
+            msgdef = typestore.get_msgdef(message.__msgtype__)
+            size = 4 + msgdef.getsize_cdr(0, message, typestore)
+            serializer = msgdef.serialize_cdr_le if little_endian else msgdef.serialize_cdr_be
+            plan.append((connection, message, serializer, offset, size))
+            offset += size
+        self.buffer = bytearray(offset)
+        view = memoryview(self.buffer)
+        self._jobs = []
+        for connection, message, serializer, start, size in plan:
+            view[start:start + 2] = bytes((0, little_endian))   # CDR_LE or CDR_BE, options 0
+            self._jobs.append((serializer, view[start + 4:start + size], message, connection,
+                               view[start:start + size].toreadonly(), size))
+
+    def serialize(self) -> list[tuple[object, memoryview]]:
+        """Serialise every message as it stands now: [(connection, CDR bytes)]."""
+        typestore = self._typestore
+        out = []
+        for serializer, body, message, connection, data, size in self._jobs:
+            if serializer(body, 0, message, typestore) + 4 != size:
+                raise RuntimeError(f'{message.__msgtype__} changed its serialised size')
+            out.append((connection, data))
+        return out
+
+
 class FleetOutputs:
-    """Builds and writes the messages the fleet's nodes publish for one period."""
+    """Builds and writes the messages the fleet's nodes publish for one period.
+
+    Speed (issue 4): the 25 messages of a period are built once, here, and only their
+    numbers change from one period to the next.  All headers share one stamp; the joint
+    states' and hydraulics' arrays are views into two tables filled from the bank's arrays
+    a field at a time, so a period costs a few numpy assignments, the typestore's
+    serialiser (into one reused buffer) and the rosbags writer, and builds no message.
+    """
 
     def __init__(self, writer: Writer, typestore, layout: VehicleLayout, namespace: str) -> None:
         self.writer, self.typestore, self.layout = writer, typestore, layout
@@ -318,72 +365,93 @@ class FleetOutputs:
         self.body_connection = writer.add_connection(
             f'{namespace}body_wrench', WRENCH_STAMPED, typestore=typestore,
             offered_qos_profiles=[FLEET_QOS])
-        self.shaft_angle_rad = [0.0] * len(layout.names)
+        n = len(layout.names)
+        self.shaft_angle_rad = [0.0] * n
         self.handedness = np.array([m.propeller_handedness for m in layout.thrusters], float)
         self._configuration = layout.configuration_matrix()
         self._torque = layout.torque_matrix()
         types = self.types
-        self._layout_message = types['std_msgs/msg/MultiArrayLayout'](
+        self._stamp = types['builtin_interfaces/msg/Time'](sec=0, nanosec=0)
+        layout_message = types['std_msgs/msg/MultiArrayLayout'](
             dim=[types['std_msgs/msg/MultiArrayDimension'](
                 label=HYDRAULICS_LABEL, size=len(HYDRAULICS_FIELDS),
                 stride=len(HYDRAULICS_FIELDS))], data_offset=0)
+        #: Rows (position, velocity, effort) of every thruster's one-joint JointState.
+        self._joint = np.zeros((3, n))
+        #: Row i is thruster i's hydraulics data, in HYDRAULICS_FIELDS order.
+        self._hydraulics = np.zeros((n, len(HYDRAULICS_FIELDS)))
+        self._wrenches = [self._wrench(mount.name) for mount in layout.thrusters]
+        self._joint_states = [
+            types[JOINT_STATE](header=types['std_msgs/msg/Header'](stamp=self._stamp,
+                                                                   frame_id=''),
+                               name=[f'{mount.name}_joint'], position=self._joint[0, i:i + 1],
+                               velocity=self._joint[1, i:i + 1], effort=self._joint[2, i:i + 1])
+            for i, mount in enumerate(layout.thrusters)]
+        hydraulics = [types[FLOAT64_MULTI_ARRAY](layout=layout_message,
+                                                 data=self._hydraulics[i]) for i in range(n)]
+        self._body = self._wrench(layout.frame_id)
+        #: (connection, message) in the order the fleet's nodes publish them.
+        self._messages = [pair for i, (wrench_c, joint_c, hydraulics_c) in
+                          enumerate(self.connections)
+                          for pair in ((wrench_c, self._wrenches[i]),
+                                       (joint_c, self._joint_states[i]),
+                                       (hydraulics_c, hydraulics[i]))]
+        self._messages.append((self.body_connection, self._body))
+        self._serialized = _SerializedPeriod(typestore, self._messages)
+        # t_s, then the outputs' own fields, then desired_thrust_N and limits (messages.py).
+        assert HYDRAULICS_FIELDS[0] == 't_s' and HYDRAULICS_FIELDS[-2:] == (
+            'desired_thrust_N', 'limits')
+        self._output_fields = operator.attrgetter(*HYDRAULICS_FIELDS[1:-2])
+        self._limit_bits = np.array(list(LIMIT_BITS.values()), dtype=np.int64)
 
-    def _wrench(self, stamp, frame_id: str, force, torque):
+    def _wrench(self, frame_id: str):
+        """A WrenchStamped on the shared stamp, all zero."""
         types = self.types
         vector = types['geometry_msgs/msg/Vector3']
         return types[WRENCH_STAMPED](
-            header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=frame_id),
-            wrench=types['geometry_msgs/msg/Wrench'](
-                force=vector(x=force[0], y=force[1], z=force[2]),
-                torque=vector(x=torque[0], y=torque[1], z=torque[2])))
+            header=types['std_msgs/msg/Header'](stamp=self._stamp, frame_id=frame_id),
+            wrench=types['geometry_msgs/msg/Wrench'](force=vector(x=0.0, y=0.0, z=0.0),
+                                                     torque=vector(x=0.0, y=0.0, z=0.0)))
 
-    def _write(self, connection, time_ns: int, message) -> None:
-        self.writer.write(connection, time_ns,
-                          self.typestore.serialize_cdr(message, message.__msgtype__))
-        self.count += 1
+    def limits(self, bank: ThrusterBank, outputs) -> np.ndarray:
+        """Every thruster's ``limits`` bit mask (LIMIT_BITS), as the thruster nodes set it."""
+        active = {'command_saturated': bank.saturated, 'rate_limited': bank.rate_limited,
+                  'current_limited': outputs.current_limited,
+                  'flow_limited': outputs.flow_limited,
+                  'pressure_limited': outputs.pressure_limited,
+                  'speed_limited': outputs.speed_limited,
+                  'command_stale': bank.stale & np.isfinite(bank.last_command_s),
+                  'disabled': ~bank.enabled}
+        return self._limit_bits @ np.array([active[name] for name in LIMIT_BITS])
 
     def publish(self, bank: ThrusterBank, time_ns: int, period_s: float) -> None:
         """Write every thruster's wrench, joint state and hydraulics, then the body wrench."""
-        types = self.types
         outputs = bank.outputs()
-        stamp = types['builtin_interfaces/msg/Time'](sec=time_ns // 10 ** 9,
-                                                     nanosec=time_ns % 10 ** 9)
-        time_s = time_ns * 1e-9
+        self._stamp.sec, self._stamp.nanosec = divmod(time_ns, 10 ** 9)
         # As the thruster nodes: the water's torque on the propeller acts on the vehicle
         # about the thruster axis against the rotation, -M for a right-handed propeller.
         axial_torque = -self.handedness * outputs.m_prop_Nm
-        for i, (mount, (wrench_c, joint_c, hydraulics_c)) in enumerate(
-                zip(self.layout.thrusters, self.connections)):
-            thrust, omega = float(outputs.thrust_N[i]), float(outputs.omega_rads[i])
-            self._write(wrench_c, time_ns, self._wrench(
-                stamp, mount.name, (thrust, 0.0, 0.0), (float(axial_torque[i]), 0.0, 0.0)))
-            self.shaft_angle_rad[i] = math.remainder(
-                self.shaft_angle_rad[i] + omega * period_s, 2 * math.pi)
-            self._write(joint_c, time_ns, types[JOINT_STATE](
-                header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=''),
-                name=[f'{mount.name}_joint'], position=np.array([self.shaft_angle_rad[i]]),
-                velocity=np.array([omega]), effort=np.array([float(outputs.m_motor_Nm[i])])))
-            stale = bool(bank.stale[i] and math.isfinite(bank.last_command_s[i]))
-            mask = limit_mask(
-                command_saturated=bool(bank.saturated[i]),
-                rate_limited=bool(bank.rate_limited[i]),
-                current_limited=bool(outputs.current_limited[i]),
-                flow_limited=bool(outputs.flow_limited[i]),
-                pressure_limited=bool(outputs.pressure_limited[i]),
-                speed_limited=bool(outputs.speed_limited[i]),
-                command_stale=stale, disabled=not bool(bank.enabled[i]))
-            data = np.array([
-                time_s, outputs.u_v_V[i], outputs.i_v_A[i], outputs.x_v_m[i],
-                outputs.q_valve_m3s[i], outputs.q_motor_m3s[i], outputs.p_load_Pa[i],
-                outputs.m_motor_Nm[i], omega, outputs.n_rpm[i], outputs.m_prop_Nm[i], thrust,
-                bank.desired_thrust_N[i], float(mask)], dtype=np.float64)
-            self._write(hydraulics_c, time_ns, types[FLOAT64_MULTI_ARRAY](
-                layout=self._layout_message, data=data))
+        omega = outputs.omega_rads.tolist()
+        angle = self.shaft_angle_rad
+        for i, w in enumerate(omega):
+            angle[i] = math.remainder(angle[i] + w * period_s, 2 * math.pi)
+        for wrench, thrust, torque in zip(self._wrenches, outputs.thrust_N.tolist(),
+                                          axial_torque.tolist()):
+            wrench.wrench.force.x, wrench.wrench.torque.x = thrust, torque
+        self._joint[:] = angle, outputs.omega_rads, outputs.m_motor_Nm
+        table = self._hydraulics.T   # row k: field k of every thruster
+        table[0] = time_ns * 1e-9
+        table[1:-2] = self._output_fields(outputs)
+        table[-2] = bank.desired_thrust_N
+        table[-1] = self.limits(bank, outputs)
         # As the supervisor: forces and moments about base_link's origin of all wrenches.
-        body = self._configuration @ outputs.thrust_N + self._torque @ axial_torque
-        self._write(self.body_connection, time_ns, self._wrench(
-            stamp, self.layout.frame_id, (float(body[0]), float(body[1]), float(body[2])),
-            (float(body[3]), float(body[4]), float(body[5]))))
+        body = (self._configuration @ outputs.thrust_N + self._torque @ axial_torque).tolist()
+        force, torque = self._body.wrench.force, self._body.wrench.torque
+        force.x, force.y, force.z, torque.x, torque.y, torque.z = body
+        write = self.writer.write
+        for connection, data in self._serialized.serialize():
+            write(connection, time_ns, data)
+        self.count += len(self._messages)
 
 
 @dataclass(frozen=True)
