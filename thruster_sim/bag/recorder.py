@@ -7,6 +7,14 @@ serialized bytes the subscription receives (``raw=True``): nothing is
 deserialised to be written.  New topics are discovered on the ROS graph, so
 publishers in other processes are recorded too.
 
+Topics published in the recorder's own process can skip DDS: ``record_local``
+wraps such a publisher so that each message is serialised once, the bytes are
+published and the same bytes are written to the bag, with the publishing time
+as log time (lossless by construction, and the process does not receive what it
+sends).  Such a topic gets no subscription; should a publisher in another node
+appear on it, the recorder subscribes to it from then on like to any other
+topic, and the wrapper publishes plainly, so nothing is recorded twice.
+
 Crash safety: the MCAP writer keeps the current chunk in memory; the recorder
 closes a chunk at least every ``flush_interval_s`` (1 s by default), so after
 SIGKILL the file is readable up to the last closed chunk and at most that
@@ -34,8 +42,10 @@ from rosbags.rosbag2.errors import WriterError
 from rosbags.typesys import Stores, get_typestore
 
 from .errors import BagError
+from .local import LocalPublisher
 
-__all__ = ['BagRecorder', 'RecorderSettings', 'DEFAULT_TOPICS', 'message_class']
+__all__ = ['BagRecorder', 'LocalPublisher', 'RecorderSettings', 'DEFAULT_TOPICS',
+           'message_class']
 
 #: What "every topic of the fleet" means: its commands, outputs and diagnostics (and /clock
 #: when a simulator drives it).  Patterns are fnmatch patterns on fully qualified names.
@@ -87,6 +97,7 @@ def _qos(profile) -> Qos:
 class _Topic:
     connection: object
     count: int = 0
+    local: bool = False                 #: written by LocalPublisher, not received through DDS
 
 
 @dataclass
@@ -104,7 +115,9 @@ class BagRecorder:
         self.path = self._open()
         self.topics: dict[str, _Topic] = {}
         self.failed: str | None = None
-        self._subscriptions = []
+        self._subscriptions = {}
+        #: topic -> (the nodes of this process that publish it, their LocalPublishers)
+        self._local: dict[str, tuple[set, list[LocalPublisher]]] = {}
         self._rejected_types: set[str] = set()
         self.discover()
         self._discovery_timer = self.node.create_timer(0.5, self.discover)
@@ -148,12 +161,53 @@ class BagRecorder:
     def _wanted(self, topic: str) -> bool:
         return any(fnmatch.fnmatchcase(topic, pattern) for pattern in self.patterns)
 
+    def record_local(self, node, publisher) -> LocalPublisher:
+        """Wrap ``publisher`` of ``node`` (in this process) to record its messages directly.
+
+        Publish through the returned object.  A topic the recorder does not record is
+        published plainly.
+        """
+        local = LocalPublisher(publisher, self)
+        topic = publisher.topic_name
+        if self.failed or not self._wanted(topic):
+            return local
+        nodes, publishers = self._local.setdefault(topic, (set(), []))
+        nodes.add((node.get_name(), node.get_namespace()))
+        publishers.append(local)
+        entry = self.topics.get(topic)
+        if entry is None:
+            infos = self.node.get_publishers_info_by_topic(topic)
+            if infos:       # else discovery adds it once the graph lists the publisher
+                self._add(topic, infos[0].topic_type)
+        else:
+            local.entry = entry
+            if not entry.local and not self._foreign_publishers(topic):
+                # Subscribed to before this publisher was handed over: record it directly.
+                self.node.destroy_subscription(self._subscriptions.pop(topic))
+                entry.local = True
+        return local
+
+    def _foreign_publishers(self, topic: str) -> bool:
+        nodes = self._local[topic][0]
+        return any((info.node_name, info.node_namespace) not in nodes
+                   for info in self.node.get_publishers_info_by_topic(topic))
+
     def discover(self) -> None:
         """Subscribe to every matching topic that has appeared on the graph."""
         if self.failed:
             return
         for topic, types in self.node.get_topic_names_and_types():
-            if topic in self.topics or not self._wanted(topic) or len(types) != 1:
+            entry = self.topics.get(topic)
+            if entry is not None:
+                if (entry.local and self.node.count_publishers(topic) > len(self._local[topic][0])
+                        and self._foreign_publishers(topic)):
+                    # Another process publishes here too: from now on record it through DDS.
+                    self._subscribe(topic, entry, message_class(entry.connection.msgtype))
+                    entry.local = False
+                    self.node.get_logger().info(
+                        f'recording {topic} through DDS: it has publishers in other processes')
+                continue
+            if not self._wanted(topic) or len(types) != 1:
                 continue
             self._add(topic, types[0])
 
@@ -177,20 +231,34 @@ class BagRecorder:
             topic, type_name, msgdef=msgdef, rihs01=rihs01,
             offered_qos_profiles=[_qos(p.qos_profile) for p in publishers])
         entry = self.topics[topic] = _Topic(connection)
+        local = self._local.get(topic)
+        if local is not None and not self._foreign_publishers(topic):
+            entry.local = True
+            for publisher in local[1]:
+                publisher.entry = entry
+            return
+        self._subscribe(topic, entry, cls, publishers)
+
+    def _subscribe(self, topic: str, entry: _Topic, cls, publishers=None) -> None:
+        if publishers is None:
+            publishers = self.node.get_publishers_info_by_topic(topic)
         # Keep-all history: a burst never overwrites a message before it is written.
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         reliable = all(int(p.qos_profile.reliability) == 1 for p in publishers)
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                          reliability=(ReliabilityPolicy.RELIABLE if reliable
                                       else ReliabilityPolicy.BEST_EFFORT))
-        self._subscriptions.append(self.node.create_subscription(
-            cls, topic, lambda data, e=entry: self._write(e, data), qos, raw=True))
+        self._subscriptions[topic] = self.node.create_subscription(
+            cls, topic, lambda data, e=entry: self.write(e, data), qos, raw=True)
 
-    def _write(self, entry: _Topic, data: bytes) -> None:
+    def write(self, entry: _Topic, data: bytes, log_time_ns: int | None = None) -> None:
+        """Write one serialized message of ``entry``'s topic (log time default: now)."""
         if self.failed:
             return
+        if log_time_ns is None:
+            log_time_ns = self.node.get_clock().now().nanoseconds
         try:
-            self.writer.write(entry.connection, self.node.get_clock().now().nanoseconds, data)
+            self.writer.write(entry.connection, log_time_ns, data)
             entry.count += 1
         except OSError as error:
             self._fail(f'writing {self.path} failed: {error.strerror or error}')
@@ -220,9 +288,11 @@ class BagRecorder:
         """Write the summary and metadata.yaml; the bag is complete afterwards."""
         for timer in (self._discovery_timer, self._flush_timer):
             self.node.destroy_timer(timer)
-        for subscription in self._subscriptions:
+        for subscription in self._subscriptions.values():
             self.node.destroy_subscription(subscription)
         self._subscriptions.clear()
+        for entry in self.topics.values():
+            entry.local = False         # local publishers publish plainly from now on
         try:
             self.writer.close()
         except (OSError, WriterError) as error:
