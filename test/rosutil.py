@@ -105,6 +105,16 @@ class Probe(Node):
                 raise AssertionError(f'{topic}: no subscriber after {timeout} s')
             time.sleep(0.05)
 
+    def wait_for_matched(self, topic: str, count: int = 1, timeout: float = 20.0) -> None:
+        """Wait until the probe's publisher on ``topic`` has matched ``count`` subscriptions."""
+        publisher = self._command_publishers[topic]
+        deadline = time.monotonic() + timeout
+        while publisher.get_subscription_count() < count:
+            if time.monotonic() > deadline:
+                raise AssertionError(f'{topic}: {publisher.get_subscription_count()} of {count} '
+                                     f'subscriptions matched after {timeout} s')
+            time.sleep(0.05)
+
     def close(self) -> None:
         """Stop spinning and destroy the node."""
         self._running = False

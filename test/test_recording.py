@@ -5,12 +5,14 @@ import time
 
 import pytest
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
-from std_msgs.msg import Float64
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
 
 from rosutil import Process, stream
 
@@ -28,6 +30,9 @@ def start_recording_fleet(tmp_path, probe, *extra):
     fleet = Process('fleet', '-p', f'record_directory:={bags}', *extra, log_dir=tmp_path)
     for name in THRUSTERS:
         probe.listen(WrenchStamped, f'thrusters/{name}/thrust_wrench')
+    for name in ('hfl', 'vrr'):
+        probe.listen(JointState, f'thrusters/{name}/joint_state')
+        probe.listen(Float64MultiArray, f'thrusters/{name}/hydraulics')
     probe.listen(WrenchStamped, 'body_wrench')
     probe.wait_for('body_wrench', 5, timeout=30)
     # The thruster node and the recorder both subscribe once the probe's publisher is seen.
@@ -68,14 +73,22 @@ def test_bag_of_the_fleet_reads_back_complete(tmp_path, probe):
     for topic, messages in by_topic.items():
         stamps = [t for t, _ in messages]
         assert stamps == sorted(stamps), topic
-    # Nothing lost: over the same stretch of time, the bag holds every wrench that an
-    # independent subscriber (the probe) received, and the same number of body wrenches.
+    # Nothing lost, nothing twice: over the same stretch of time, the bag holds exactly the
+    # messages an independent subscriber (the probe, another process) received, and the
+    # fleet's own outputs (recorded from the bytes it publishes) from their first message on.
     def stamp(message):
+        if not hasattr(message, 'header'):                   # hydraulics: by t_s
+            return round(message.data[0] * 1e9)
         return message.header.stamp.sec * 10 ** 9 + message.header.stamp.nanosec
-    for topic in [f'thrusters/{n}/thrust_wrench' for n in THRUSTERS] + ['body_wrench']:
+    local = ([f'thrusters/{n}/thrust_wrench' for n in THRUSTERS] + ['body_wrench']
+             + [f'thrusters/{n}/{kind}' for n in ('hfl', 'vrr')
+                for kind in ('joint_state', 'hydraulics')])
+    for topic in local:
         bagged = [stamp(m) for _, m in by_topic['/' + topic]]
         seen = [stamp(m) for m in probe.messages(topic)]
-        low, high = max(bagged[0], seen[0]), min(bagged[-1], seen[-1])
+        assert len(set(bagged)) == len(bagged), topic
+        assert bagged[0] <= seen[0], topic
+        low, high = seen[0], min(bagged[-1], seen[-1])
         window = [t for t in seen if low <= t <= high]
         assert len(window) >= 250, topic
         assert [t for t in bagged if low <= t <= high] == window, topic
@@ -96,6 +109,56 @@ def test_bag_of_the_fleet_reads_back_complete(tmp_path, probe):
     assert all(c.message_encoding == 'cdr' for c in channels.values())
     assert sum(counts.values()) == metadata['message_count']
     assert counts[channels['/thrusters/hfl/cmd_thrust'].id] == len(commands)
+
+
+def test_a_local_topic_published_from_another_process_too_is_recorded_once(tmp_path, probe):
+    # body_wrench is recorded from the supervisor's own bytes until another process publishes
+    # on it too; from then on through DDS, still every message once. /diagnostics, which the
+    # fleet publishes as well, is always recorded through DDS.
+    probe.listen(DiagnosticArray, '/diagnostics')
+    fleet, bags = start_recording_fleet(tmp_path, probe)
+    probe.publish(WrenchStamped, 'body_wrench', WrenchStamped())
+    probe.wait_for_matched('body_wrench', count=2)          # the probe's and the recorder's
+    foreign = WrenchStamped()
+    foreign.header.frame_id = 'foreign'
+    sent = 150
+    for k in range(sent):
+        foreign.wrench.force.x = float(k)
+        probe.publish(WrenchStamped, 'body_wrench', foreign)
+        if k % 50 == 0:
+            probe.publish(DiagnosticArray, '/diagnostics', DiagnosticArray(
+                status=[DiagnosticStatus(name='test: foreign', message=str(k))]))
+        time.sleep(0.01)
+    time.sleep(0.3)
+    assert fleet.stop(signal.SIGINT) == 0, fleet.output()
+    assert 'recording /body_wrench through DDS' in fleet.output()
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([only_bag(bags)], default_typestore=typestore) as reader:
+        body, diagnostics = [], []
+        for connection, _, raw in reader.messages():
+            if connection.topic == '/body_wrench':
+                body.append(reader.deserialize(raw, connection.msgtype))
+            elif connection.topic == '/diagnostics':
+                diagnostics.append(reader.deserialize(raw, connection.msgtype))
+    forces = [m.wrench.force.x for m in body if m.header.frame_id == 'foreign']
+    assert forces == [float(k) for k in range(sent)]
+
+    def stamp(message):
+        return message.header.stamp.sec * 10 ** 9 + message.header.stamp.nanosec
+
+    def same_in_window(bagged, seen, at_least):
+        assert len(bagged) == len(set(bagged)) >= at_least
+        low, high = seen[0], min(bagged[-1], seen[-1])
+        assert [t for t in bagged if low <= t <= high] == [t for t in seen if low <= t <= high]
+    same_in_window([stamp(m) for m in body if m.header.frame_id == 'base_link'],
+                   [stamp(m) for m in probe.messages('body_wrench')
+                    if m.header.frame_id == 'base_link'], 200)
+    assert [s.message for a in diagnostics for s in a.status
+            if s.name == 'test: foreign'] == ['0', '50', '100']
+
+    def of_hfl(arrays):
+        return [stamp(a) for a in arrays if a.status[0].name == 'thruster_sim: hfl']
+    same_in_window(of_hfl(diagnostics), of_hfl(probe.messages('/diagnostics')), 2)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL])

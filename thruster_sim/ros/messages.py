@@ -7,7 +7,10 @@ bag is self-describing.  ``limits`` is a bit mask of ``LIMIT_BITS``.
 
 from __future__ import annotations
 
-__all__ = ['HYDRAULICS_FIELDS', 'HYDRAULICS_LABEL', 'LIMIT_BITS', 'limit_mask', 'decode_limits']
+import numpy as np
+
+__all__ = ['HYDRAULICS_FIELDS', 'HYDRAULICS_LABEL', 'LIMIT_BITS', 'limit_mask', 'decode_limits',
+           'hydraulics_rows']
 
 #: Field order of the hydraulics message; every value SI.
 HYDRAULICS_FIELDS = (
@@ -50,3 +53,28 @@ def decode_limits(mask: float) -> list[str]:
     """Return the names of the limits set in a ``limits`` value."""
     value = int(mask)
     return [name for name, bit in LIMIT_BITS.items() if value & bit]
+
+
+def hydraulics_rows(bank, outputs, time_s: float) -> list[list[float]]:
+    """Return the hydraulics message data of every thruster of ``bank``, one list per thruster.
+
+    ``outputs`` are the bank's outputs at physics time ``time_s``; the values are the
+    fields of ``HYDRAULICS_FIELDS`` in order, as Python floats.
+    """
+    o = outputs
+    table = np.empty((len(HYDRAULICS_FIELDS), bank.count))
+    table[0] = time_s
+    for row, values in enumerate((o.u_v_V, o.i_v_A, o.x_v_m, o.q_valve_m3s, o.q_motor_m3s,
+                                  o.p_load_Pa, o.m_motor_Nm, o.omega_rads, o.n_rpm, o.m_prop_Nm,
+                                  o.thrust_N, bank.desired_thrust_N), start=1):
+        table[row] = values
+    bits = LIMIT_BITS
+    table[13] = (bits['command_saturated'] * bank.saturated
+                 + bits['rate_limited'] * bank.rate_limited
+                 + bits['current_limited'] * o.current_limited
+                 + bits['flow_limited'] * o.flow_limited
+                 + bits['pressure_limited'] * o.pressure_limited
+                 + bits['speed_limited'] * o.speed_limited
+                 + bits['command_stale'] * (bank.stale & np.isfinite(bank.last_command_s))
+                 + bits['disabled'] * ~bank.enabled)
+    return table.T.tolist()

@@ -10,10 +10,11 @@ clock is more than two periods ahead and by waiting when a tick comes early.
 
 from __future__ import annotations
 
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
-from rclpy.time import Time
 
 from ..physics.thruster_bank import ThrusterBank
+from .messages import hydraulics_rows
 from .parameters import declare
 from .shutdown import tolerate_shutdown
 
@@ -29,8 +30,9 @@ class PhysicsDriver:
     def __init__(self, host: Node, bank: ThrusterBank, nodes: list, listeners=()) -> None:
         """Create the timer on ``host``; ``nodes[i]`` publishes thruster ``i`` of ``bank``.
 
-        ``listeners`` are called with (outputs, stamp) after each tick: the supervisor of
-        the same process takes the thrusters' wrenches from here rather than through DDS.
+        ``listeners`` are called with (outputs, stamp, now_ns) after each tick: the
+        supervisor of the same process takes the thrusters' wrenches from here rather
+        than through DDS.
         """
         physics_hz = declare(host, 'physics_rate_hz', 1000.0,
                              'Rate of the hydraulic model (Hz); a multiple of publish_rate_hz.',
@@ -81,9 +83,13 @@ class PhysicsDriver:
         time_s = self._physics_ns * 1e-9
         self.bank.advance(time_s, int(steps))
         outputs = self.bank.outputs()
-        stamp = Time(nanoseconds=self._physics_ns,
-                     clock_type=self.host.get_clock().clock_type).to_msg()
+        rows = hydraulics_rows(self.bank, outputs, time_s)
+        stamp = Time(sec=self._physics_ns // 1_000_000_000,
+                     nanosec=self._physics_ns % 1_000_000_000)
+        period_s = steps * self.step_ns * 1e-9
+        # The publishing time: log time of the messages a local recorder writes.
+        now = self.host.get_clock().now().nanoseconds
         for node in self.nodes:
-            node.publish(outputs, stamp, time_s, steps * self.step_ns * 1e-9)
+            node.publish(outputs, rows[node.index], stamp, period_s, now)
         for listener in self.listeners:
-            listener(outputs, stamp)
+            listener(outputs, stamp, now)

@@ -22,6 +22,7 @@ from pathlib import Path
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
 
+from ..bag.local import LocalPublisher
 from ..bag.recorder import BagRecorder, RecorderSettings
 from ..layout import VehicleLayout, load_layout
 from .diagnostics import DiagnosticsPublisher
@@ -54,20 +55,27 @@ class SupervisorNode(Node):
         self._last_seen_ns = np.full(count, -1, dtype=np.int64)
         self._latest_stamp = None
         self.body = np.zeros(6)
-        self._body_pub = self.create_publisher(WrenchStamped, 'body_wrench', QOS)
+        self._body_pub = LocalPublisher(
+            self.create_publisher(WrenchStamped, 'body_wrench', QOS), None)
         self._message = WrenchStamped()
         self._message.header.frame_id = self.layout.frame_id
+        self._body_force = self._message.wrench.force
+        self._body_torque = self._message.wrench.torque
         self._wrench_subscriptions = {
             name: self.create_subscription(
                 WrenchStamped, f'thrusters/{name}/thrust_wrench',
                 lambda message, i=index: self._on_wrench(i, message), QOS)
             for index, name in enumerate(self.names)}
-        self._local: list[tuple[int, int, float]] = []
+        self._local_index = np.zeros(0, dtype=np.intp)      # layout index of local thrusters
+        self._local_bank_index = np.zeros(0, dtype=np.intp)  # their bank index
+        self._local_reaction = np.zeros(0)                  # their torque sign (eq. 6)
         self.diagnostics = DiagnosticsPublisher(self, self.status)
         self.get_logger().info(
             f'{self.layout.vehicle}: {count} thrusters ({", ".join(self.names)}) '
             f'from {self.layout.source}')
         self.recorder = self._start_recorder()
+        if self.recorder is not None:
+            self._body_pub = self.recorder.record_local(self, self._body_pub.publisher)
 
     def _start_recorder(self) -> BagRecorder | None:
         """Start recording as the record_* parameters say; raises BagError if it cannot."""
@@ -105,18 +113,33 @@ class SupervisorNode(Node):
 
         In ``fleet`` the thrusters share this process: reading the bank's outputs saves
         a serialise-deserialise round trip per wrench. Call ``on_physics`` after each tick.
+        The recorder, if any, records their outputs from the bytes they publish.
         """
+        local = []
         for node in thrusters:
             index = self.names.index(node.thruster_name)
             self.destroy_subscription(self._wrench_subscriptions.pop(node.thruster_name))
-            self._local.append((index, node.index, -node.mount.propeller_handedness))
+            local.append((index, node.index, -node.mount.propeller_handedness))
+            if self.recorder is not None:
+                node.record_outputs(self.recorder)
+        local = [*zip(self._local_index, self._local_bank_index, self._local_reaction), *local]
+        self._local_index = np.array([i for i, _, _ in local], dtype=np.intp)
+        self._local_bank_index = np.array([b for _, b, _ in local], dtype=np.intp)
+        self._local_reaction = np.array([r for _, _, r in local], dtype=float)
 
-    def on_physics(self, outputs, stamp) -> None:
-        """Take the local thrusters' wrenches of one physics tick (see take_local_thrusters)."""
-        now = self.get_clock().now().nanoseconds
-        for index, bank_index, reaction in self._local:
-            self._update(index, float(outputs.thrust_N[bank_index]),
-                         reaction * float(outputs.m_prop_Nm[bank_index]), stamp, now)
+    def on_physics(self, outputs, stamp, now: int | None = None) -> None:
+        """Take the local thrusters' wrenches of one physics tick (see take_local_thrusters).
+
+        ``now`` is the clock's time in ns (default: read it).
+        """
+        if now is None:
+            now = self.get_clock().now().nanoseconds
+        index, bank_index = self._local_index, self._local_bank_index
+        self._thrust[index] = outputs.thrust_N[bank_index]
+        self._torque_x[index] = self._local_reaction * outputs.m_prop_Nm[bank_index]
+        self._fresh[index] = True
+        self._last_seen_ns[index] = now
+        self._note_stamp(stamp)
         self._publish_if_complete(now)
 
     def _on_wrench(self, index: int, message: WrenchStamped) -> None:
@@ -130,6 +153,9 @@ class SupervisorNode(Node):
         self._torque_x[index] = torque_x
         self._fresh[index] = True
         self._last_seen_ns[index] = now
+        self._note_stamp(stamp)
+
+    def _note_stamp(self, stamp) -> None:
         if self._latest_stamp is None or (stamp.sec, stamp.nanosec) > (
                 self._latest_stamp.sec, self._latest_stamp.nanosec):
             self._latest_stamp = stamp
@@ -139,20 +165,20 @@ class SupervisorNode(Node):
         # Publish once every reporting thruster has a new wrench: one body wrench per period,
         # from one coherent set when the thrusters share a clock.
         if self._fresh[self._alive(now)].all():
-            self._publish_body()
+            self._publish_body(now)
 
     def _alive(self, now: int | None = None) -> np.ndarray:
         if now is None:
             now = self.get_clock().now().nanoseconds
         return (self._last_seen_ns >= 0) & (now - self._last_seen_ns <= SILENT_AFTER_S * 1e9)
 
-    def _publish_body(self) -> None:
+    def _publish_body(self, now: int) -> None:
         self.body = self._configuration @ self._thrust + self._torque @ self._torque_x
         message = self._message
         message.header.stamp = self._latest_stamp
-        force, torque = message.wrench.force, message.wrench.torque
-        force.x, force.y, force.z, torque.x, torque.y, torque.z = (float(v) for v in self.body)
-        self._body_pub.publish(message)
+        force, torque = self._body_force, self._body_torque
+        force.x, force.y, force.z, torque.x, torque.y, torque.z = self.body.tolist()
+        self._body_pub.publish(message, now)
         self._fresh[:] = False
 
     def status(self) -> DiagnosticStatus:

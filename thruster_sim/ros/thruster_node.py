@@ -26,12 +26,13 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
+from ..bag.local import LocalPublisher
 from ..config_files import ConfigError, load_thruster_parameters
 from ..layout import LayoutError, ThrusterMount, load_layout
 from ..physics.control_curve import CURVE_CHOICES, curve_for
 from ..physics.parameters import ParameterError
 from ..physics.thruster_bank import ThrusterBank
-from .messages import HYDRAULICS_FIELDS, HYDRAULICS_LABEL, limit_mask
+from .messages import HYDRAULICS_FIELDS, HYDRAULICS_LABEL
 from .diagnostics import DiagnosticsPublisher
 from .parameters import declare, on_update
 
@@ -130,9 +131,13 @@ class ThrusterNode(Node):
 
     def _build_interfaces(self) -> None:
         base = f'thrusters/{self.thruster_name}'
-        self._wrench_pub = self.create_publisher(WrenchStamped, f'{base}/thrust_wrench', QOS)
-        self._joint_pub = self.create_publisher(JointState, f'{base}/joint_state', QOS)
-        self._hydraulics_pub = self.create_publisher(Float64MultiArray, f'{base}/hydraulics', QOS)
+        # LocalPublishers without a recorder until record_outputs: they publish plainly.
+        self._wrench_pub = LocalPublisher(
+            self.create_publisher(WrenchStamped, f'{base}/thrust_wrench', QOS), None)
+        self._joint_pub = LocalPublisher(
+            self.create_publisher(JointState, f'{base}/joint_state', QOS), None)
+        self._hydraulics_pub = LocalPublisher(
+            self.create_publisher(Float64MultiArray, f'{base}/hydraulics', QOS), None)
         self.create_subscription(Float64, f'{base}/cmd_thrust', self._on_thrust, QOS)
         self.create_subscription(Float64, f'{base}/cmd_voltage', self._on_voltage, QOS)
         self.create_subscription(JointState, 'cmd_thrust', self._on_joint_command, QOS)
@@ -140,6 +145,9 @@ class ThrusterNode(Node):
         # Messages are built once and refilled each period.
         self._wrench = WrenchStamped()
         self._wrench.header.frame_id = self.frame_id
+        self._wrench_header = self._wrench.header
+        self._force, self._torque = self._wrench.wrench.force, self._wrench.wrench.torque
+        self._reaction = -float(self.mount.propeller_handedness)
         self._joint = JointState(name=[self.joint_name])
         self._hydraulics = Float64MultiArray()
         self._hydraulics.layout.dim = [MultiArrayDimension(
@@ -212,42 +220,37 @@ class ThrusterNode(Node):
 
     # -- outputs --------------------------------------------------------------------------
 
-    def publish(self, outputs, stamp, time_s: float, period_s: float) -> None:
-        """Publish this thruster's slice of the bank's outputs for one period."""
-        i, bank = self.index, self.bank
-        thrust = float(outputs.thrust_N[i])
-        prop_torque = float(outputs.m_prop_Nm[i])
-        omega = float(outputs.omega_rads[i])
-        wrench = self._wrench
-        wrench.header.stamp = stamp
-        wrench.wrench.force.x = thrust
+    def record_outputs(self, recorder) -> None:
+        """Have ``recorder`` (of this process) record the outputs from the published bytes."""
+        self._wrench_pub = recorder.record_local(self, self._wrench_pub.publisher)
+        self._joint_pub = recorder.record_local(self, self._joint_pub.publisher)
+        self._hydraulics_pub = recorder.record_local(self, self._hydraulics_pub.publisher)
+
+    def publish(self, outputs, row: list, stamp, period_s: float,
+                log_time_ns: int | None = None) -> None:
+        """Publish this thruster's outputs for one period.
+
+        ``outputs`` are the bank's, ``row`` this thruster's hydraulics data
+        (``messages.hydraulics_rows``), ``log_time_ns`` the time for a local recorder.
+        """
+        omega, prop_torque = row[8], row[10]
+        self._wrench_header.stamp = stamp
+        self._force.x = row[11]
         # The water's torque on the propeller acts on the vehicle about the thruster axis,
         # against the rotation: -M for a right-handed propeller (eq. 6).
-        wrench.wrench.torque.x = -self.mount.propeller_handedness * prop_torque
-        self._wrench_pub.publish(wrench)
+        self._torque.x = self._reaction * prop_torque
+        self._wrench_pub.publish(self._wrench, log_time_ns)
         self._shaft_angle_rad = math.remainder(self._shaft_angle_rad + omega * period_s,
                                                2 * math.pi)
         joint = self._joint
         joint.header.stamp = stamp
         joint.position = [self._shaft_angle_rad]
         joint.velocity = [omega]
-        joint.effort = [float(outputs.m_motor_Nm[i])]
-        self._joint_pub.publish(joint)
-        mask = limit_mask(
-            command_saturated=bool(bank.saturated[i]), rate_limited=bool(bank.rate_limited[i]),
-            current_limited=bool(outputs.current_limited[i]),
-            flow_limited=bool(outputs.flow_limited[i]),
-            pressure_limited=bool(outputs.pressure_limited[i]),
-            speed_limited=bool(outputs.speed_limited[i]),
-            command_stale=bool(self._stale()), disabled=not bool(bank.enabled[i]))
-        self._hydraulics.data = [
-            time_s, float(outputs.u_v_V[i]), float(outputs.i_v_A[i]), float(outputs.x_v_m[i]),
-            float(outputs.q_valve_m3s[i]), float(outputs.q_motor_m3s[i]),
-            float(outputs.p_load_Pa[i]), float(outputs.m_motor_Nm[i]), omega,
-            float(outputs.n_rpm[i]), prop_torque, thrust, float(bank.desired_thrust_N[i]),
-            float(mask)]
-        self._hydraulics_pub.publish(self._hydraulics)
-        self._last = (outputs, mask)
+        joint.effort = [row[7]]
+        self._joint_pub.publish(joint, log_time_ns)
+        self._hydraulics.data = row
+        self._hydraulics_pub.publish(self._hydraulics, log_time_ns)
+        self._last = (outputs, int(row[13]))
 
     def _stale(self) -> bool:
         i = self.index
