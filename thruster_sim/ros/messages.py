@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ['HYDRAULICS_FIELDS', 'HYDRAULICS_LABEL', 'LIMIT_BITS', 'limit_mask', 'decode_limits',
+__all__ = ['FIELD_INDEX', 'HYDRAULICS_FIELDS', 'HYDRAULICS_LABEL', 'LIMIT_BITS', 'limit_mask', 'decode_limits',
            'hydraulics_rows']
 
 #: Field order of the hydraulics message; every value SI.
@@ -30,6 +30,8 @@ HYDRAULICS_FIELDS = (
     'limits',             # bit mask of LIMIT_BITS
 )
 HYDRAULICS_LABEL = ','.join(HYDRAULICS_FIELDS)
+#: Index of each field in the hydraulics data.
+FIELD_INDEX = {name: index for index, name in enumerate(HYDRAULICS_FIELDS)}
 
 #: Which limit is active, as bits of the ``limits`` field.
 LIMIT_BITS = {
@@ -69,7 +71,7 @@ def hydraulics_rows(bank, outputs, time_s: float) -> list[list[float]]:
                                   o.thrust_N, bank.desired_thrust_N), start=1):
         table[row] = values
     bits = LIMIT_BITS
-    table[13] = (bits['command_saturated'] * bank.saturated
+    table[FIELD_INDEX['limits']] = (bits['command_saturated'] * bank.saturated
                  + bits['rate_limited'] * bank.rate_limited
                  + bits['current_limited'] * o.current_limited
                  + bits['flow_limited'] * o.flow_limited

@@ -32,7 +32,7 @@ from ..layout import LayoutError, ThrusterMount, load_layout
 from ..physics.control_curve import CURVE_CHOICES, curve_for
 from ..physics.parameters import ParameterError
 from ..physics.thruster_bank import ThrusterBank
-from .messages import HYDRAULICS_FIELDS, HYDRAULICS_LABEL
+from .messages import FIELD_INDEX, HYDRAULICS_FIELDS, HYDRAULICS_LABEL
 from .diagnostics import DiagnosticsPublisher
 from .parameters import declare, on_update
 
@@ -40,6 +40,10 @@ __all__ = ['ThrusterNode', 'ThrusterSetupError']
 
 QOS = QoSProfile(depth=10)
 
+
+# Where publish finds its values in a hydraulics row (messages.hydraulics_rows).
+_OMEGA, _PROP_TORQUE, _THRUST, _MOTOR_TORQUE, _LIMITS = (
+    FIELD_INDEX[name] for name in ('omega_rads', 'm_prop_Nm', 'thrust_N', 'm_motor_Nm', 'limits'))
 
 class ThrusterSetupError(RuntimeError):
     """The node's parameters do not describe a thruster (bad type, layout or name)."""
@@ -233,9 +237,9 @@ class ThrusterNode(Node):
         ``outputs`` are the bank's, ``row`` this thruster's hydraulics data
         (``messages.hydraulics_rows``), ``log_time_ns`` the time for a local recorder.
         """
-        omega, prop_torque = row[8], row[10]
+        omega, prop_torque = row[_OMEGA], row[_PROP_TORQUE]
         self._wrench_header.stamp = stamp
-        self._force.x = row[11]
+        self._force.x = row[_THRUST]
         # The water's torque on the propeller acts on the vehicle about the thruster axis,
         # against the rotation: -M for a right-handed propeller (eq. 6).
         self._torque.x = self._reaction * prop_torque
@@ -246,11 +250,11 @@ class ThrusterNode(Node):
         joint.header.stamp = stamp
         joint.position = [self._shaft_angle_rad]
         joint.velocity = [omega]
-        joint.effort = [row[7]]
+        joint.effort = [row[_MOTOR_TORQUE]]
         self._joint_pub.publish(joint, log_time_ns)
         self._hydraulics.data = row
         self._hydraulics_pub.publish(self._hydraulics, log_time_ns)
-        self._last = (outputs, int(row[13]))
+        self._last = (outputs, int(row[_LIMITS]))
 
     def _stale(self) -> bool:
         i = self.index
