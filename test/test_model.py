@@ -2,6 +2,8 @@
 
 import ast
 import math
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -60,6 +62,28 @@ def test_compiled_kernel_equals_the_numpy_reference(horizontal, vertical):
     scale = np.array([5e-3, 3.2e7, 300.0])[:, None]
     np.testing.assert_allclose(a.as_array() / scale, b.as_array() / scale, rtol=0, atol=1e-12)
     assert np.abs(b.load_pressure_Pa).max() == pytest.approx(horizontal.supply_pressure_Pa)
+
+
+def test_without_numba_the_numpy_path_runs_and_reaches_the_paper_thrust():
+    """THRUSTER_SIM_NUMBA=0 (or no numba, as on a stock Jazzy install): the numpy path."""
+    script = (
+        'from thruster_sim.config_files import load_thruster_parameters as load\n'
+        'from thruster_sim.physics import kernel\n'
+        'from thruster_sim.physics.model import HydraulicThrusterModel\n'
+        'm = HydraulicThrusterModel(load("hte380ba_32"), count=2)\n'
+        's = m.step(m.initial_state(), 5.0, substeps=1000)\n'
+        'print(kernel.available(), m.compiled, m.outputs(s, 5.0).thrust_N[0])\n')
+    env = dict(os.environ, THRUSTER_SIM_NUMBA='0')
+    result = subprocess.run([sys.executable, '-c', script], env=env, capture_output=True,
+                            text=True, timeout=120, check=True)
+    available, compiled, thrust = result.stdout.split()
+    assert (available, compiled) == ('False', 'False')
+    assert float(thrust) == pytest.approx(6000.0, rel=0.03)      # the paper's 5 V thrust
+    refused = subprocess.run(
+        [sys.executable, '-c', script.replace('count=2', 'count=2, compiled=True')],
+        env=env, capture_output=True, text=True, timeout=120)
+    assert refused.returncode != 0 and 'RuntimeError: the compiled kernel needs numba' in (
+        refused.stderr)
 
 
 @pytest.mark.skipif(not kernel.available(), reason='numba not installed')

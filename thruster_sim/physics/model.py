@@ -18,6 +18,8 @@ advanced exactly (exponential of a first-order lag under a held command);
 pressure and speed use Heun's second-order Runge-Kutta method with the
 pressure projected onto the supply limit at every stage.  The convergence
 study that chose this scheme and the 1 ms default step is in ``docs/MODEL.md``.
+The step runs as the compiled loop of ``kernel.py`` when numba is installed, and
+as the numpy code below otherwise; both do the same arithmetic.
 """
 
 from __future__ import annotations
