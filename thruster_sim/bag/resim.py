@@ -43,7 +43,7 @@ from ..layout import LayoutError, ThrusterMount, VehicleLayout, load_layout
 from ..physics.control_curve import CURVE_CHOICES, curve_for
 from ..physics.parameters import ParameterError, ThrusterParameters
 from ..physics.thruster_bank import ThrusterBank
-from ..ros.messages import HYDRAULICS_FIELDS, HYDRAULICS_LABEL, LIMIT_BITS
+from ..ros.messages import HYDRAULICS_FIELDS, HYDRAULICS_LABEL, limit_masks
 from .arguments import non_negative, positive
 from .errors import BagError
 from .reading import BagMessage, BagReader, BagTopic, open_bag, relative_s
@@ -402,7 +402,6 @@ class FleetOutputs:
         assert HYDRAULICS_FIELDS[0] == 't_s' and HYDRAULICS_FIELDS[-2:] == (
             'desired_thrust_N', 'limits')
         self._output_fields = operator.attrgetter(*HYDRAULICS_FIELDS[1:-2])
-        self._limit_bits = np.array(list(LIMIT_BITS.values()), dtype=np.int64)
 
     def _wrench(self, frame_id: str):
         """A WrenchStamped on the shared stamp, all zero."""
@@ -412,17 +411,6 @@ class FleetOutputs:
             header=types['std_msgs/msg/Header'](stamp=self._stamp, frame_id=frame_id),
             wrench=types['geometry_msgs/msg/Wrench'](force=vector(x=0.0, y=0.0, z=0.0),
                                                      torque=vector(x=0.0, y=0.0, z=0.0)))
-
-    def limits(self, bank: ThrusterBank, outputs) -> np.ndarray:
-        """Every thruster's ``limits`` bit mask (LIMIT_BITS), as the thruster nodes set it."""
-        active = {'command_saturated': bank.saturated, 'rate_limited': bank.rate_limited,
-                  'current_limited': outputs.current_limited,
-                  'flow_limited': outputs.flow_limited,
-                  'pressure_limited': outputs.pressure_limited,
-                  'speed_limited': outputs.speed_limited,
-                  'command_stale': bank.stale & np.isfinite(bank.last_command_s),
-                  'disabled': ~bank.enabled}
-        return self._limit_bits @ np.array([active[name] for name in LIMIT_BITS])
 
     def publish(self, bank: ThrusterBank, time_ns: int, period_s: float) -> None:
         """Write every thruster's wrench, joint state and hydraulics, then the body wrench."""
@@ -443,7 +431,7 @@ class FleetOutputs:
         table[0] = time_ns * 1e-9
         table[1:-2] = self._output_fields(outputs)
         table[-2] = bank.desired_thrust_N
-        table[-1] = self.limits(bank, outputs)
+        table[-1] = limit_masks(bank, outputs)   # as the thruster nodes set it
         # As the supervisor: forces and moments about base_link's origin of all wrenches.
         body = (self._configuration @ outputs.thrust_N + self._torque @ axial_torque).tolist()
         force, torque = self._body.wrench.force, self._body.wrench.torque

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ['FIELD_INDEX', 'HYDRAULICS_FIELDS', 'HYDRAULICS_LABEL', 'LIMIT_BITS', 'limit_mask', 'decode_limits',
-           'hydraulics_rows']
+__all__ = ['FIELD_INDEX', 'HYDRAULICS_FIELDS', 'HYDRAULICS_LABEL', 'LIMIT_BITS', 'decode_limits',
+           'hydraulics_rows', 'limit_masks']
 
 #: Field order of the hydraulics message; every value SI.
 HYDRAULICS_FIELDS = (
@@ -46,9 +46,18 @@ LIMIT_BITS = {
 }
 
 
-def limit_mask(**active: bool) -> int:
-    """Return the bit mask for the named active limits."""
-    return sum(LIMIT_BITS[name] for name, on in active.items() if on)
+def limit_masks(bank, outputs) -> np.ndarray:
+    """Return every thruster's ``limits`` bit mask (LIMIT_BITS) from a bank and its outputs."""
+    o, bits = outputs, LIMIT_BITS
+    return (bits['command_saturated'] * bank.saturated
+            + bits['rate_limited'] * bank.rate_limited
+            + bits['current_limited'] * o.current_limited
+            + bits['flow_limited'] * o.flow_limited
+            + bits['pressure_limited'] * o.pressure_limited
+            + bits['speed_limited'] * o.speed_limited
+            # stale only once commanded: a thruster never commanded is just at rest
+            + bits['command_stale'] * (bank.stale & np.isfinite(bank.last_command_s))
+            + bits['disabled'] * ~bank.enabled)
 
 
 def decode_limits(mask: float) -> list[str]:
@@ -70,13 +79,5 @@ def hydraulics_rows(bank, outputs, time_s: float) -> list[list[float]]:
                                   o.p_load_Pa, o.m_motor_Nm, o.omega_rads, o.n_rpm, o.m_prop_Nm,
                                   o.thrust_N, bank.desired_thrust_N), start=1):
         table[row] = values
-    bits = LIMIT_BITS
-    table[FIELD_INDEX['limits']] = (bits['command_saturated'] * bank.saturated
-                 + bits['rate_limited'] * bank.rate_limited
-                 + bits['current_limited'] * o.current_limited
-                 + bits['flow_limited'] * o.flow_limited
-                 + bits['pressure_limited'] * o.pressure_limited
-                 + bits['speed_limited'] * o.speed_limited
-                 + bits['command_stale'] * (bank.stale & np.isfinite(bank.last_command_s))
-                 + bits['disabled'] * ~bank.enabled)
+    table[FIELD_INDEX['limits']] = limit_masks(bank, outputs)
     return table.T.tolist()
