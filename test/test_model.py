@@ -100,6 +100,15 @@ def test_compiled_kernel_takes_any_state_arrays_and_the_default_uses_it(horizont
     assert strided[2, 0] > 100.0                            # the caller's arrays were updated
 
 
+@pytest.mark.parametrize('compiled', [False] + ([True] if kernel.available() else []))
+@pytest.mark.parametrize('size', [1, 6, 1000])
+def test_a_state_of_another_size_is_refused(horizontal, compiled, size):
+    """Never part of a bank stepped, or memory past the model's arrays read (compiled)."""
+    model = HydraulicThrusterModel(horizontal, count=4, compiled=compiled)
+    with pytest.raises(ValueError, match=r'shape \(4,\)'):
+        model.step(ThrusterState.at_rest(size), np.full(4, 3.0), substeps=10)
+
+
 def test_one_call_steps_many_thrusters_as_each_alone(horizontal, vertical):
     rng = np.random.default_rng(1)
     params = [horizontal, vertical] * 4

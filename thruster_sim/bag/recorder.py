@@ -180,7 +180,8 @@ class BagRecorder:
             if infos:       # else discovery adds it once the graph lists the publisher
                 self._add(topic, infos[0].topic_type)
         else:
-            local.entry = entry
+            for wrapper in publishers:  # all of the topic's, should this be a handover
+                wrapper.entry = entry
             if not entry.local and not self._foreign_publishers(topic):
                 # Subscribed to before this publisher was handed over: record it directly.
                 self.node.destroy_subscription(self._subscriptions.pop(topic))

@@ -293,6 +293,10 @@ class HydraulicThrusterModel:
         """
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             raise CommandError(f'dt_s must be a positive finite number, got {dt_s!r}')
+        held = (state.spool_position_m, state.load_pressure_Pa, state.shaft_speed_rad_s)
+        if any(np.shape(array) != (self.count,) for array in held):
+            raise ValueError(f'the state must hold arrays of shape ({self.count},), got '
+                             f'{[np.shape(array) for array in held]}')
         inflow = None if inflow_speed_m_s is None else self._vector(
             inflow_speed_m_s, 'inflow_speed_m_s')
         if inflow is not None and not np.any(inflow):
@@ -302,7 +306,6 @@ class HydraulicThrusterModel:
             # The same arithmetic as below, as one compiled loop (kernel.py).
             voltages = np.ascontiguousarray(self._vector(voltage_V, 'voltage_V', rows=True))
             repeat = int(substeps) if voltages.ndim == 1 else 1
-            held = (state.spool_position_m, state.load_pressure_Pa, state.shaft_speed_rad_s)
             work = [np.ascontiguousarray(a, dtype=float) for a in held]
             kernel.step_kernel(*work, voltages.reshape(-1, self.count), repeat,
                                self._kernel_coefficients, decay, float(dt_s))
