@@ -294,9 +294,11 @@ class HydraulicThrusterModel:
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             raise CommandError(f'dt_s must be a positive finite number, got {dt_s!r}')
         held = (state.spool_position_m, state.load_pressure_Pa, state.shaft_speed_rad_s)
-        if any(np.shape(array) != (self.count,) for array in held):
-            raise ValueError(f'the state must hold arrays of shape ({self.count},), got '
-                             f'{[np.shape(array) for array in held]}')
+        shape = (self.count,)
+        if not (getattr(held[0], 'shape', None) == getattr(held[1], 'shape', None)
+                == getattr(held[2], 'shape', None) == shape):
+            raise ValueError(f'the state must hold arrays of shape {shape}, got '
+                             f'{[getattr(array, "shape", type(array)) for array in held]}')
         inflow = None if inflow_speed_m_s is None else self._vector(
             inflow_speed_m_s, 'inflow_speed_m_s')
         if inflow is not None and not np.any(inflow):
