@@ -71,6 +71,8 @@ import traceback  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from benchutil import code_state  # noqa: E402  (bench/, this script's folder)
+
 REPO = Path(__file__).resolve().parent.parent
 SCRIPT = Path(__file__).resolve()
 CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
@@ -923,20 +925,6 @@ def resim_benchmark(seconds: float, work: Path, seed: int, profile_s: float) -> 
 # ------------------------------------------------------------------------------------------
 # Report
 # ------------------------------------------------------------------------------------------
-
-def code_state() -> str:
-    def git(*arguments):
-        try:
-            return subprocess.run(['git', '-C', str(REPO), *arguments], capture_output=True,
-                                  text=True, timeout=10).stdout.rstrip()
-        except (OSError, subprocess.SubprocessError):
-            return ''
-    head = git('rev-parse', '--short', 'HEAD') or 'unknown'
-    dirty = [line[3:] for line in git('status', '--porcelain', '--', 'thruster_sim', 'config',
-                                      'setup.py', 'package.xml').splitlines() if line]
-    return f'commit {head}' + (f' plus uncommitted changes to {", ".join(dirty)}' if dirty
-                               else ' (package files clean)')
-
 
 def versions() -> str:
     parts = [f'Python {platform.python_version()}']

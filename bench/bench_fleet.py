@@ -88,6 +88,8 @@ SINE_FREQUENCY_HZ = 0.02
 STEP_OFFSET_N = 100.0                # alternating +/- around the sine
 LATENCY_TIMEOUT_S = 0.25             # a step not seen within this is counted lost
 
+from benchutil import code_state  # noqa: E402  (bench/, this script's folder)
+
 REPO = Path(__file__).resolve().parent.parent
 SCRIPT = Path(__file__).resolve()
 CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
@@ -638,21 +640,6 @@ def analyse(driver: Driver, result: dict, steps) -> None:
 # ------------------------------------------------------------------------------------------
 # Report
 # ------------------------------------------------------------------------------------------
-
-def code_state() -> str:
-    """HEAD and the uncommitted package files: what the installed fleet was built from."""
-    def git(*arguments):
-        try:
-            return subprocess.run(['git', '-C', str(REPO), *arguments], capture_output=True,
-                                  text=True, timeout=10).stdout.rstrip()
-        except (OSError, subprocess.SubprocessError):
-            return ''
-    head = git('rev-parse', '--short', 'HEAD') or 'unknown'
-    dirty = [line[3:] for line in git('status', '--porcelain', '--', 'thruster_sim', 'config',
-                                      'setup.py', 'package.xml').splitlines() if line]
-    return f'commit {head}' + (f' plus uncommitted changes to {", ".join(dirty)}'
-                               if dirty else ' (package files clean)')
-
 
 def med(runs, *keys) -> float:
     values = []
