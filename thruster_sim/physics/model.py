@@ -312,7 +312,7 @@ class HydraulicThrusterModel:
             kernel.step_kernel(*work, voltages.reshape(-1, self.count), repeat,
                                self._kernel_coefficients, decay, float(dt_s))
             for array, result in zip(held, work):
-                if array is not result:  # the state held other arrays than (N,) float64
+                if array is not result:  # a strided or non-float64 array: copied back
                     array[...] = result
             return state
         targets = self.spool_target(voltage_V)

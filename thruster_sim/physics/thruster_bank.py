@@ -18,7 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from .control_curve import ControlCurve
-from .model import CommandError, HydraulicThrusterModel, ThrusterOutputs
+from .model import CommandError, HydraulicThrusterModel, ThrusterOutputs, _clip
 from .parameters import ThrusterParameters
 
 __all__ = ['CommandResult', 'ThrusterBank']
@@ -139,8 +139,7 @@ class ThrusterBank:
         # The rate limit of eq. (15), applied at every physics step: d_k = d_0 + clip(...).
         k = np.arange(1, steps + 1)[:, None]
         reach = self.max_rate_N_per_s * self.physics_dt_s * k
-        step = np.minimum(np.maximum(self.target - self.desired_thrust_N, -reach), reach)
-        ramp = self.desired_thrust_N + step
+        ramp = self.desired_thrust_N + _clip(self.target - self.desired_thrust_N, reach)
         self.rate_limited = np.abs(self.target - self.desired_thrust_N) > reach[0] * (1 + 1e-12)
         voltages = np.empty_like(ramp)
         for curve, columns in self._curve_groups:
