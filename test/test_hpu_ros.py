@@ -18,7 +18,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, Float64MultiArray
 
-from rosutil import Process, stream
+from rosutil import Process, stream, wait_until
 from test_fleet_processes import wait_future
 from test_live_resim import outputs as thruster_outputs
 from test_recording import only_bag
@@ -32,15 +32,17 @@ REQUIRED_FIELDS = ('t_s', 'supply_pressure_Pa', 'pump_flow_m3_s', 'pump_flow_lim
                    'hydraulic_power_W', 'pump_flow_target_m3_s', 'limits')
 SCENARIO = """\
 faults:
-  - {t_s: 1.0, hpu_pressure_setpoint_Pa: 2.5e7, hpu_pump_flow_loss_pct: 80}
+  - {t_s: 1.0, hpu_pressure_setpoint_Pa: 2.5e7, hpu_pump_flow_loss_pct: 80,
+     hpu_other_demand_L_per_min: 60}
   - {t_s: 2.0, thruster: hfl, fault_valve_gain_loss_pct: 40}
-  - {t_s: 3.0, hpu_total_loss: true, hpu_line_leak_L_per_min: 60}
+  - {t_s: 4.0, hpu_total_loss: true, hpu_line_leak_L_per_min: 60}
 """
 #: When each scenario entry acts (s after the start) and what it sets.
 TIMES = {1.0: ('/thruster_supervisor', {'hpu_pressure_setpoint_Pa': '25000000.0',
-                                        'hpu_pump_flow_loss_pct': '80.0'}),
+                                        'hpu_pump_flow_loss_pct': '80.0',
+                                        'hpu_other_demand_L_per_min': '60.0'}),
          2.0: ('/thruster_hfl', {'fault_valve_gain_loss_pct': '40.0'}),
-         3.0: ('/thruster_supervisor', {'hpu_total_loss': 'true',
+         4.0: ('/thruster_supervisor', {'hpu_total_loss': 'true',
                                         'hpu_line_leak_L_per_min': '60.0'})}
 
 
@@ -96,18 +98,22 @@ def test_fleet_hpu_topics_diagnostics_scenario_and_resim(tmp_path, probe):
         accepted = wait_future(client.set_parameters(
             [Parameter('fault_leakage_factor', value=3)])).results[0]     # an integer for a float
         assert accepted.successful, accepted.reason
-        # Commands while the faults come (thrust, voltage): they need more oil than the
-        # pump's 20 % left, so the supply sags below 90 % of the set point.
+        # From 1 s the pump's 20 % left (42 L/min) feeds other consumers asking 60 L/min at
+        # rated pressure (an orifice): the supply settles near 320 bar * (42/60)^2 = 157 bar,
+        # below 90 % of the 250 bar set point and far above the 10 % of loss: WARN until the
+        # total loss at 4 s. It needs no command from here, so a slow start cannot miss it;
+        # the probe has listened to /diagnostics (1 Hz) since before the fleet started.
+        wait_until(hpu_status(DiagnosticStatus.WARN, 'supply sags'), timeout=60,
+                   what='an hpu WARN status "supply sags"')
+        # Then commands (thrust, voltage) so the faults act on the thrusters too.
         commands = {'thrusters/hfl/cmd_thrust': Float64(data=3000.0),
                     'thrusters/hrr/cmd_thrust': Float64(data=-2500.0),
                     'thrusters/vfl/cmd_voltage': Float64(data=3.0),
                     'thrusters/vrr/cmd_thrust': Float64(data=2000.0)}
-        for level, *texts in ((DiagnosticStatus.WARN, 'supply sags'),
-                              (DiagnosticStatus.ERROR, 'loss of supply', 'HPU total loss')):
-            deadline = time.monotonic() + 30
-            while not hpu_status(level, *texts)():
-                assert time.monotonic() < deadline, f'no hpu status {level} {texts!r}'
-                stream(probe, Float64, commands, 0.2)
+        deadline = time.monotonic() + 60
+        while not hpu_status(DiagnosticStatus.ERROR, 'loss of supply', 'HPU total loss')():
+            assert time.monotonic() < deadline, 'no hpu ERROR status "HPU total loss"'
+            stream(probe, Float64, commands, 0.2)
         stream(probe, Float64, {'thrusters/hfl/cmd_thrust': Float64(data=2000.0)}, 0.3)
     finally:
         assert fleet.stop(signal.SIGINT) == 0, fleet.output()
