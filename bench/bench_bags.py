@@ -411,7 +411,10 @@ def recorder_main(args) -> int:
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
 
-    from thruster_sim.ros.recorder import BagRecorder, RecorderSettings
+    try:
+        from thruster_sim.ros.recorder import BagRecorder, RecorderSettings
+    except ImportError:        # a tree from before the recorder moved to the ROS layer
+        from thruster_sim.bag.recorder import BagRecorder, RecorderSettings
 
     rclpy.init()
     node = Node('bench_bags_recorder')
