@@ -4,7 +4,9 @@ The same conventions as the live nodes, because both take every number from the
 snapshot: ``thrust_wrench`` (force.x thrust, torque.x the reaction torque),
 ``joint_state`` (shaft angle, omega, motor torque), ``hydraulics`` (the row in
 ``HYDRAULICS_FIELDS`` order) per thruster, then ``body_wrench``; with the HPU model,
-``hpu/supply_pressure`` (FluidPressure, Pa) and ``hpu/state`` (``HPU_FIELDS``).
+``hpu/supply_pressure`` (FluidPressure, Pa) and ``hpu/state`` (``HPU_FIELDS``); with the
+vehicle, ``odom`` (Odometry: frame ``odom``, child the layout's frame, pose in odom, twist
+in the body) and ``accel`` (AccelStamped in the body), as ``ros/vehicle.py`` publishes them.
 """
 
 from __future__ import annotations
@@ -22,14 +24,18 @@ from ..fleet.timing import FLEET_QOS, FleetQos
 from ..layout import VehicleLayout
 from .writing import BagWriter
 
-__all__ = ['FLOAT64', 'FLOAT64_MULTI_ARRAY', 'FLUID_PRESSURE', 'JOINT_STATE', 'WRENCH_STAMPED',
-           'FleetOutputs', 'bag_qos']
+__all__ = ['ACCEL_STAMPED', 'FLOAT64', 'FLOAT64_MULTI_ARRAY', 'FLUID_PRESSURE', 'JOINT_STATE',
+           'ODOM_FRAME', 'ODOMETRY', 'WRENCH_STAMPED', 'FleetOutputs', 'bag_qos']
 
 FLOAT64 = 'std_msgs/msg/Float64'
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
 FLOAT64_MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
 FLUID_PRESSURE = 'sensor_msgs/msg/FluidPressure'
+ODOMETRY = 'nav_msgs/msg/Odometry'
+ACCEL_STAMPED = 'geometry_msgs/msg/AccelStamped'
+#: The world frame of ``odom`` (REP-105), as the fleet's ``ros/vehicle.py`` names it.
+ODOM_FRAME = 'odom'
 #: rmw's "infinite" duration, as rosbag2 records a QoS without deadline or lifespan.
 _INFINITE = QosTime(sec=9223372036, nsec=854775807)
 
@@ -87,11 +93,13 @@ class FleetOutputs:
     The messages of a period are built once, here, and only their numbers change from
     one period to the next: all headers share one stamp, the joint states' and
     hydraulics' arrays are views into two tables filled from the snapshot.  ``hpu``: the
-    fleet has the HPU model, so its two topics are written too.
+    fleet has the HPU model, so its two topics are written too; ``vehicle``: it has the
+    vehicle, so ``odom`` and ``accel`` are.
     """
 
     def __init__(self, writer: BagWriter, typestore, layout: VehicleLayout, namespace: str,
-                 joint_names: list[str] | None = None, hpu: bool = False) -> None:
+                 joint_names: list[str] | None = None, hpu: bool = False,
+                 vehicle: bool = False) -> None:
         self.writer, self.typestore, self.layout = writer, typestore, layout
         self.types = types = typestore.types
         self.count = 0
@@ -153,7 +161,35 @@ class FleetOutputs:
                 self._messages.append((writer.add_connection(
                     f'{namespace}{topic}', msgtype, typestore=typestore,
                     offered_qos_profiles=qos), message))
+        self._odom = self._accel = None
+        if vehicle:
+            self._add_vehicle(namespace, header, qos)
         self._serialized = _SerializedPeriod(typestore, self._messages)
+
+    def _add_vehicle(self, namespace: str, header, qos) -> None:
+        """The ``odom`` and ``accel`` messages on the shared stamp, all zero, and their topics."""
+        types, frame = self.types, self.layout.frame_id
+        vector = types['geometry_msgs/msg/Vector3']
+
+        def twist(kind: str):
+            return types[f'geometry_msgs/msg/{kind}'](
+                linear=vector(x=0.0, y=0.0, z=0.0), angular=vector(x=0.0, y=0.0, z=0.0))
+        pose = types['geometry_msgs/msg/Pose'](
+            position=types['geometry_msgs/msg/Point'](x=0.0, y=0.0, z=0.0),
+            orientation=types['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0))
+        self._odom = types[ODOMETRY](
+            header=header(stamp=self._stamp, frame_id=ODOM_FRAME), child_frame_id=frame,
+            pose=types['geometry_msgs/msg/PoseWithCovariance'](pose=pose,
+                                                               covariance=np.zeros(36)),
+            twist=types['geometry_msgs/msg/TwistWithCovariance'](twist=twist('Twist'),
+                                                                 covariance=np.zeros(36)))
+        self._accel = types[ACCEL_STAMPED](header=header(stamp=self._stamp, frame_id=frame),
+                                           accel=twist('Accel'))
+        for topic, msgtype, message in (('odom', ODOMETRY, self._odom),
+                                        ('accel', ACCEL_STAMPED, self._accel)):
+            self._messages.append((self.writer.add_connection(
+                f'{namespace}{topic}', msgtype, typestore=self.typestore,
+                offered_qos_profiles=qos), message))
 
     def _wrench(self, frame_id: str):
         """A WrenchStamped on the shared stamp, all zero."""
@@ -178,7 +214,21 @@ class FleetOutputs:
             self._hpu_state[:] = snapshot.hpu
             self._pressure.fluid_pressure = float(
                 snapshot.hpu[HPU_FIELD_INDEX['supply_pressure_Pa']])
+        if self._odom is not None:
+            self._write_vehicle(snapshot.vehicle)
         write = self.writer.write
         for connection, data in self._serialized.serialize():
             write(connection, log_time_ns, data)
         self.count += len(self._messages)
+
+    def _write_vehicle(self, vehicle) -> None:
+        """Fill ``odom`` and ``accel`` from the snapshot's ``VehicleOutputs``."""
+        pose, twist = self._odom.pose.pose, self._odom.twist.twist
+        position, orientation = pose.position, pose.orientation
+        position.x, position.y, position.z = vehicle.position_m.tolist()
+        (orientation.x, orientation.y, orientation.z,
+         orientation.w) = vehicle.quaternion_xyzw.tolist()
+        for target, values in ((twist, vehicle.twist), (self._accel.accel,
+                                                        vehicle.acceleration)):
+            (target.linear.x, target.linear.y, target.linear.z, target.angular.x,
+             target.angular.y, target.angular.z) = values.tolist()

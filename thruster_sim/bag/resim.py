@@ -1,12 +1,16 @@
 """Re-simulate a bag's thruster commands through the fleet system and write what it publishes.
 
 The thruster commands of a bag (``thrusters/<name>/cmd_thrust``,
-``thrusters/<name>/cmd_voltage``, the ``cmd_thrust`` JointState) drive a
-``FleetSystem`` (the one the live fleet runs) at their log times, without DDS
-and as fast as it runs.  The new bag holds what the fleet publishes (per
-thruster ``thrust_wrench``, ``joint_state`` and ``hydraulics``, and
-``body_wrench``) every publish period, stamped and logged at physics time, and
-the command messages copied through.
+``thrusters/<name>/cmd_voltage``, the ``cmd_thrust`` JointState) and the fleet's
+``fault_events`` (settings changes, faults, vehicle resets) drive a ``FleetSystem``
+(the one the live fleet runs) at their log times, without DDS and as fast as it
+runs.  The system is built as the recording fleet's was: its start-up settings
+(the HPU model on or off, the vehicle: ``fleet.events.START_SETTINGS``) are read
+from the bag's ``fault_events``, then ``--fleet-set`` overrides them.  The new bag
+holds what the fleet publishes (per thruster ``thrust_wrench``, ``joint_state`` and
+``hydraulics``, ``body_wrench``, the HPU's topics, with the vehicle ``odom`` and
+``accel``) every publish period, stamped and logged at physics time, and the command
+messages copied through.
 
 Timing, as the fleet system's: a command acts from the first physics step that
 starts at or after its log time.  The physics grid is the one of the fleet that
@@ -26,7 +30,7 @@ from dataclasses import dataclass
 
 from rosbags.typesys import Stores, get_typestore
 
-from ..fleet.events import EVENT_MESSAGE, event_changes
+from ..fleet.events import EVENT_MESSAGE, RESET_MESSAGE, START_MESSAGE, event_changes
 from ..fleet.system import FleetSystem
 from ..fleet.timing import PhysicsGrid, TimeWindow, time_window
 from ..console import ConsoleLogger
@@ -35,11 +39,11 @@ from ..signals import StopSignals
 from .errors import BagError
 from .outputs import FLOAT64, JOINT_STATE, WRENCH_STAMPED, FleetOutputs, bag_qos
 from .reading import BagMessage, BagReader, BagTopic, open_bag, relative_s
-from .resim_options import PROG, ResimOptions, vehicle
+from .resim_options import PROG, ResimOptions, start_settings, vehicle, vehicle_part
 from .writing import BagWriter
 
 __all__ = ['CommandRoute', 'ResimResult', 'Resimulation', 'bag_commands_in_window',
-           'command_routes', 'grid_origin', 'resimulate']
+           'command_routes', 'grid_origin', 'recorded_start_settings', 'resimulate']
 
 DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 
@@ -90,9 +94,10 @@ def _bag_commands(bag: BagReader, layout: VehicleLayout,
     return present
 
 
-def bag_commands_in_window(bag: BagReader, layout: VehicleLayout, options: ResimOptions):
+def bag_commands_in_window(bag: BagReader, layout: VehicleLayout, options: ResimOptions,
+                           typestore):
     """(the bag's command routes, the time window ``options`` select); BagError when the
-    bag is empty or the window starts beyond it.
+    bag is empty or the window starts beyond it.  ``typestore`` decodes the first output.
 
     Without a start offset the window starts where the recording fleet's grid did (its
     first output's stamp less a period) when that is before the bag's first log time: a
@@ -107,8 +112,7 @@ def bag_commands_in_window(bag: BagReader, layout: VehicleLayout, options: Resim
     except ValueError as error:
         raise BagError(str(error)) from None
     if options.start_offset_s == 0:
-        first = first_output_stamp(bag, layout, options.namespace,
-                                   get_typestore(Stores.ROS2_JAZZY))
+        first = first_output_stamp(bag, layout, options.namespace, typestore)
         period = PhysicsGrid.from_rates(options.physics_rate_hz,
                                         options.publish_rate_hz).period_ns
         if first is not None and first - period < window.start_ns:
@@ -130,6 +134,29 @@ def first_output_stamp(bag: BagReader, layout: VehicleLayout, namespace: str,
             return None
         return stamp.sec * 1_000_000_000 + stamp.nanosec
     return None
+
+
+def recorded_start_settings(bag: BagReader, routes: dict[str, CommandRoute],
+                            typestore) -> dict:
+    """The start-up settings the recording fleet put on ``fault_events`` ({}: none there)."""
+    topics = {name for name, route in routes.items() if route.kind == 'settings'}
+    if not topics:
+        return {}
+    for message in bag.messages(topics):
+        try:
+            decoded = typestore.deserialize_cdr(message.data, DIAGNOSTIC_ARRAY)
+        except Exception as error:  # noqa: BLE001 - any decoding failure means corrupt data
+            raise BagError(f'{bag.path}: the message on {message.topic} at t = '
+                           f'{relative_s(message.log_time_ns, bag.start_ns):.3f} s is not '
+                           f'a valid {DIAGNOSTIC_ARRAY}: {error}') from None
+        for status in decoded.status:
+            if status.message == START_MESSAGE:
+                try:
+                    return event_changes(status)[1]
+                except ValueError as error:
+                    raise BagError(f'{bag.path}: the start-up settings on {message.topic}: '
+                                   f'{error}') from None
+    return {}
 
 
 def grid_origin(bag: BagReader, layout: VehicleLayout, namespace: str, period_ns: int,
@@ -155,6 +182,7 @@ class ResimResult:
     rejected: int
     messages_written: int
     stopped: bool = False       #: by SIGINT or SIGTERM before the end of the span
+    vehicle_resets: int = 0     #: reset_vehicle events repeated
 
 
 class Resimulation:
@@ -162,21 +190,32 @@ class Resimulation:
 
     def __init__(self, bag: BagReader, writer: BagWriter, layout: VehicleLayout,
                  settings: list[dict], routes: dict[str, CommandRoute], start_ns: int,
-                 stop_ns: int, options: ResimOptions, stop: StopSignals | None = None) -> None:
+                 stop_ns: int, options: ResimOptions, stop: StopSignals | None = None,
+                 typestore=None, start: dict | None = None) -> None:
+        """``start``: the fleet's start-up settings (``resim_options.start_settings``;
+        None: the schema's defaults), ``typestore`` the one the bag is read with."""
         self.bag, self.writer, self.layout, self.routes = bag, writer, layout, routes
         self.stop = stop
-        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.typestore = typestore or get_typestore(Stores.ROS2_JAZZY)
+        start = start if start is not None else start_settings({}, options)
         grid = PhysicsGrid.from_rates(options.physics_rate_hz, options.publish_rate_hz)
         origin = grid_origin(bag, layout, options.namespace, grid.period_ns, start_ns,
                              self.typestore)
-        self.system = FleetSystem(layout, settings, options.physics_rate_hz,
-                                  options.publish_rate_hz, origin_ns=origin)
+        part = vehicle_part(layout, start)
+        try:
+            self.system = FleetSystem(layout, settings, options.physics_rate_hz,
+                                      options.publish_rate_hz, origin_ns=origin,
+                                      hpu=start['hpu'], vehicle=part)
+        except ValueError as error:
+            raise ValueError(f'the fleet with {_start_text(start)}: {error}') from None
         self.command_connections = {
             name: _copy_connection(writer, bag.topics[name], self.typestore)
             for name in self.routes}
         self.outputs = FleetOutputs(writer, self.typestore, layout, options.namespace,
                                     self.system.joint_names,
-                                    hpu=self.system.supply is not None)
+                                    hpu=self.system.supply is not None,
+                                    vehicle=self.system.vehicle is not None)
+        self.resets = 0
         self.start_ns, self.stop_ns = start_ns, stop_ns
         self.commands = 0
         self.last_tick_ns: int | None = None
@@ -204,6 +243,10 @@ class Resimulation:
         """A settings event of the fleet: its changes act from its log time, as they did live."""
         system, time_ns = self.system, message.log_time_ns
         for status in decoded.status:
+            if status.message == RESET_MESSAGE:
+                # Without the vehicle (--fleet-set vehicle=false) there is nothing to reset.
+                self.resets += system.reset_vehicle(time_ns)
+                continue
             if status.message != EVENT_MESSAGE:
                 continue
             try:
@@ -260,7 +303,16 @@ class Resimulation:
         simulated = 0 if self.last_tick_ns is None else self.last_tick_ns - self.start_ns
         return ResimResult(simulated * 1e-9, time.perf_counter() - wall_start, self.commands,
                            int(system.bank.rejected.sum()), self.outputs.count + self.commands,
-                           stopped)
+                           stopped, self.resets)
+
+
+def _start_text(start: dict) -> str:
+    """The start-up settings in words, for an error: 'hpu true, vehicle false'."""
+    shown = {k: v for k, v in start.items() if k in ('hpu', 'vehicle')}
+    if start.get('vehicle'):
+        shown.update({k: v for k, v in start.items() if k not in shown})
+    return ', '.join(f'{k} {str(v).lower() if isinstance(v, bool) else v}'
+                     for k, v in shown.items())
 
 
 def _copy_connection(writer: BagWriter, topic: BagTopic, typestore):
@@ -273,13 +325,14 @@ def _copy_connection(writer: BagWriter, topic: BagTopic, typestore):
                                  offered_qos_profiles=qos)
 
 
-def _open_writer(options: ResimOptions) -> BagWriter:
+def _open_writer(options: ResimOptions, start: dict) -> BagWriter:
     try:
         writer = BagWriter(options.output)
         # What made this bag, for whoever compares what-if runs later.
         writer.set_custom_data('thruster_sim.resim', json.dumps({
             'source': str(options.bag), 'layout': options.layout, 'param': list(options.params),
             'set': list(options.sets), 'control_curve': options.control_curve,
+            'fleet_set': list(options.fleet_sets), 'start_settings': start,
             'physics_rate_hz': options.physics_rate_hz,
             'publish_rate_hz': options.publish_rate_hz}))
         writer.open()
@@ -297,14 +350,16 @@ def resimulate(options: ResimOptions, stop: StopSignals | None = None,
     layout, settings = vehicle(options)
     if options.output.exists():
         raise BagError(f'{options.output} exists already; resim writes a new bag')
+    typestore = get_typestore(Stores.ROS2_JAZZY)
     with open_bag(options.bag) as bag:
-        routes, window = bag_commands_in_window(bag, layout, options)
-        writer = _open_writer(options)
+        routes, window = bag_commands_in_window(bag, layout, options, typestore)
+        start = start_settings(recorded_start_settings(bag, routes, typestore), options)
+        writer = _open_writer(options, start)
         try:
             # --duration D: the outputs of D seconds, the tick at D included.
             stop_ns = window.stop_ns + (options.duration_s is not None)
             result = Resimulation(bag, writer, layout, settings, routes, window.start_ns,
-                                  stop_ns, options, stop).run()
+                                  stop_ns, options, stop, typestore, start).run()
         except BaseException:
             # A message that does not decode, or anything else: no half-simulated bag is
             # left to be mistaken for a whole one.

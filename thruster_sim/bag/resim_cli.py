@@ -21,9 +21,9 @@ from ..signals import StopSignals
 from .arguments import non_negative, positive
 from .errors import BagError
 from .resim import resimulate
-from .resim_options import PROG, ResimOptions
+from .resim_options import PROG, START_SCHEMA, ResimOptions
 
-__all__ = ['bag_directory', 'main', 'parse_options']
+__all__ = ['bag_directory', 'main', 'parse_options', 'stopped_prefix']
 
 _EPILOG = f"""\
 what-if overrides (applied in this order; patterns are shell globs):
@@ -37,6 +37,14 @@ what-if overrides (applied in this order; patterns are shell globs):
                              settings (ranges as the thruster node's, see fleet --help):
                              {', '.join(RUNTIME_SETTINGS[:3])},
                              {', '.join(RUNTIME_SETTINGS[3:])}
+the fleet's start-up settings (--fleet-set SETTING=VALUE, after those the bag recorded):
+  resim builds the fleet system as the recording fleet did, from the start-up settings
+  its bag holds on fault_events (a bag without them: the defaults), e.g.
+  --fleet-set hpu=false      the paper's constant supply instead of the layout's HPU
+  --fleet-set vehicle=true --fleet-set vehicle_type=quantum   the thrusters push the vehicle
+                             (odom and accel written; reset_vehicle events repeated)
+  settings: {', '.join(list(START_SCHEMA)[:4])},
+            {', '.join(list(START_SCHEMA)[4:])}
 timing: a command acts from the first physics step that starts at or after its log time,
   on the grid of the fleet that recorded the bag when its outputs are in it (their stamps),
   else of the bag's start, as the live fleet applies the commands it records.
@@ -71,6 +79,10 @@ def parse_options(argv: list[str]) -> ResimOptions:
                         metavar='NAME.SETTING=VALUE', help='thruster node parameter override')
     parser.add_argument('--param', action='append', default=[], dest='params',
                         metavar='TYPE.FIELD=VALUE', help='thruster type parameter override')
+    parser.add_argument('--fleet-set', action='append', default=[], dest='fleet_sets',
+                        metavar='SETTING=VALUE',
+                        help="a start-up setting of the fleet (hpu, vehicle, ...) over the "
+                             "bag's recorded one")
     parser.add_argument('--control-curve', choices=CURVE_CHOICES,
                         help='u_v = f(T) for every thruster that has it')
     parser.add_argument('--start-offset', type=non_negative, default=0.0, metavar='S',
@@ -101,7 +113,8 @@ def parse_options(argv: list[str]) -> ResimOptions:
     return ResimOptions(args.bag, bag_directory(args.output), args.layout, tuple(args.sets),
                         tuple(args.params), args.control_curve, args.start_offset_s,
                         args.duration_s, args.physics_rate_hz, args.publish_rate_hz,
-                        namespace.rstrip('/') + '/', args.sweep, args.variant_bags)
+                        namespace.rstrip('/') + '/', args.sweep, args.variant_bags,
+                        tuple(args.fleet_sets))
 
 
 def bag_directory(output: Path) -> Path:
@@ -110,6 +123,13 @@ def bag_directory(output: Path) -> Path:
     if output.suffix.lower() == '.mcap' and output.stem:
         return output.with_suffix('')
     return output
+
+
+def stopped_prefix(stop: StopSignals, stopped: bool) -> str:
+    """'stopped by SIGINT: ' (the first signal received) for a run a signal ended, else ''."""
+    if not stopped or not stop.received:
+        return ''
+    return f'stopped by {signal.Signals(stop.received[0]).name}: '
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -133,21 +153,19 @@ def main(argv: list[str] | None = None) -> int:
         logger.warning(f'{result.rejected} commands (non-finite, or JointState that cannot be '
                        f'used) were rejected, as the fleet would')
     speed = result.simulated_s / result.wall_s if result.wall_s > 0 else math.inf
-    stopped = (f'stopped by {signal.Signals(stop.received[0]).name}: '
-               if result.stopped else '')
-    logger.info(f'{stopped}simulated {result.simulated_s:.2f} s in {result.wall_s:.2f} s '
-                f'({speed:.1f} simulated s per wall s): {result.commands} commands, '
-                f'{result.messages_written} messages written to {options.output}')
+    resets = (f', {result.vehicle_resets} vehicle resets' if result.vehicle_resets else '')
+    logger.info(f'{stopped_prefix(stop, result.stopped)}simulated {result.simulated_s:.2f} s in '
+                f'{result.wall_s:.2f} s ({speed:.1f} simulated s per wall s): '
+                f'{result.commands} commands{resets}, {result.messages_written} messages '
+                f'written to {options.output}')
     return 0
 
 
 def _sweep(options: ResimOptions, stop: StopSignals, logger: ConsoleLogger) -> int:
     from .sweep import run_sweep
     result = run_sweep(options, options.sweep, options.variant_bags, stop)
-    stopped = (f'stopped by {signal.Signals(stop.received[0]).name}: '
-               if result.stopped else '')
-    logger.info(f'{stopped}{result.variants} variants ({result.thrusters} thrusters in one '
-                f'system): simulated {result.simulated_s:.2f} s in {result.wall_s:.2f} s, '
+    logger.info(f'{stopped_prefix(stop, result.stopped)}{result.variants} variants '
+                f'({result.thrusters} thrusters in one system): simulated {result.simulated_s:.2f} s in {result.wall_s:.2f} s, '
                 f'{result.commands} commands; summary in {result.summary}')
     return 0
 

@@ -1,5 +1,6 @@
 """What resim re-simulates: its options, and the vehicle they make (layout, type parameters,
-each thruster's run-time settings, every value checked by the schema).  No rclpy.
+each thruster's run-time settings, the fleet's start-up settings: HPU model and vehicle;
+every value checked by the schema).  No rclpy.
 """
 
 from __future__ import annotations
@@ -10,13 +11,21 @@ from pathlib import Path
 
 import yaml
 
+from .. import settings as schema
+from ..fleet.events import START_SETTINGS
 from ..fleet.system import check_thruster_settings
+from ..fleet.vehicle_part import VehiclePart
 from ..layout import VehicleLayout, load_layout
 from ..physics.control_curve import curve_for
 from ..physics.parameters import ParameterError, ThrusterParameters, parameters_from_mapping
 from ..settings import SettingError
 
-__all__ = ['PROG', 'ResimOptions', 'thruster_settings', 'vehicle']
+__all__ = ['PROG', 'ResimOptions', 'START_SCHEMA', 'start_settings', 'thruster_settings',
+           'vehicle', 'vehicle_part']
+
+#: The fleet's start-up settings resim builds its system with (``fleet.events.START_SETTINGS``).
+START_SCHEMA = {s.name: s for s in schema.settings_of('supervisor', 'fleet')
+                if s.name in START_SETTINGS}
 
 PROG = 'resim'
 
@@ -38,6 +47,7 @@ class ResimOptions:
     namespace: str
     sweep: Path | None = None      #: a sweep file: many variants at once (``sweep.py``)
     variant_bags: bool = False     #: with ``sweep``: also each variant's bag
+    fleet_sets: tuple[str, ...] = ()   #: 'SETTING=VALUE', the fleet's start-up settings
 
 
 def _split_override(text: str, option: str) -> tuple[str, str, str]:
@@ -132,3 +142,48 @@ def vehicle(options: ResimOptions) -> tuple[VehicleLayout, list[dict]]:
     """The layout with --param applied, and each thruster's settings; ValueError if invalid."""
     layout = _apply_type_parameters(load_layout(options.layout), options.params)
     return layout, thruster_settings(layout, options)
+
+
+def start_settings(recorded: dict, options: ResimOptions) -> dict:
+    """The start-up settings (START_SCHEMA) of the fleet to re-simulate: the schema's defaults,
+    then those the bag recorded, then --fleet-set in order; ValueError naming a bad one."""
+    values = {name: setting.default for name, setting in START_SCHEMA.items()}
+    for name, value in recorded.items():
+        if name in START_SCHEMA:
+            try:
+                values[name] = schema.validate(START_SCHEMA[name], value)
+            except schema.SettingError as error:
+                raise ValueError(f'the recorded start-up setting {error}') from None
+    for text in options.fleet_sets:
+        name, equals, value = text.partition('=')
+        name = name.strip()
+        if not (equals and name):
+            raise ValueError(f'--fleet-set {text!r}: expected SETTING=VALUE')
+        if name not in START_SCHEMA:
+            raise ValueError(f'--fleet-set {text!r}: {name} is no start-up setting of the fleet '
+                             f'that resim takes; settings: {", ".join(START_SCHEMA)}')
+        try:
+            values[name] = schema.validate(START_SCHEMA[name], _setting_value(value.strip()))
+        except schema.SettingError as error:
+            raise ValueError(f'--fleet-set {text!r}: {error}') from None
+    return values
+
+
+def vehicle_part(layout: VehicleLayout, values: dict) -> VehiclePart | None:
+    """The vehicle the start-up settings ``values`` describe (None: vehicle false), as the
+    fleet builds it (ros/vehicle.py); ValueError for a vehicle file it cannot use."""
+    if not values['vehicle']:
+        return None
+    from ..propeller_curves import load_propeller_curve
+    from ..vehicle import load_vehicle_parameters   # compiles the vehicle's step (numba)
+    try:
+        parameters = load_vehicle_parameters(values['vehicle_type'])
+        curve = (load_propeller_curve() if values['propeller_model'] == 'four_quadrant'
+                 else None)
+        return VehiclePart(layout, parameters,
+                           [values[f'initial_{axis}_m'] for axis in 'xyz'],
+                           [values[f'initial_{angle}_rad'] for angle in ('roll', 'pitch', 'yaw')],
+                           values['propeller_model'], curve)
+    except (OSError, ValueError) as error:
+        message = ' '.join(str(error).split())
+        raise ValueError(f'vehicle_type = {values["vehicle_type"]!r}: {message}') from None

@@ -601,7 +601,7 @@ def run_sweep(options: ResimOptions, sweep_file: Path, variant_bags: bool = Fals
     typestore = get_typestore(Stores.ROS2_JAZZY)
     wall_start = time.perf_counter()
     with open_bag(options.bag) as bag:
-        routes, window = bag_commands_in_window(bag, variants[0].layout, options)
+        routes, window = bag_commands_in_window(bag, variants[0].layout, options, typestore)
         grid = PhysicsGrid.from_rates(options.physics_rate_hz, options.publish_rate_hz)
         origin = grid_origin(bag, variants[0].layout, options.namespace, grid.period_ns,
                              window.start_ns, typestore)

@@ -6,6 +6,12 @@ from, one status named after the node whose parameters changed (``/thruster_<nam
 thruster, ``/thruster_supervisor`` the HPU), message ``EVENT_MESSAGE``, one KeyValue per
 parameter with its value as text (``event_text``: exact for floats).  ``resim`` reads
 them back with ``event_changes`` and applies them at their log time.
+
+Two more kinds of status share the topic, told apart by their message: at the grid's
+origin ``START_MESSAGE`` with the supervisor's start-up settings that shape the fleet
+system (``START_SETTINGS``: the HPU model on or off, the vehicle and its settings), which
+resim builds its system from; and ``RESET_MESSAGE`` (no values) when ``reset_vehicle``
+puts the vehicle back, stamped with the time it acts from.
 """
 
 from __future__ import annotations
@@ -14,10 +20,19 @@ from typing import Any
 
 from .. import settings as schema
 
-__all__ = ['EVENT_MESSAGE', 'event_changes', 'event_text']
+__all__ = ['EVENT_MESSAGE', 'RESET_MESSAGE', 'START_MESSAGE', 'START_SETTINGS', 'event_changes',
+           'event_text']
 
 #: The message of every status of a settings event.
 EVENT_MESSAGE = 'settings changed'
+#: The message of the status with the start-up settings the fleet system was built with.
+START_MESSAGE = 'settings at start'
+#: The message of the status of a vehicle reset (``reset_vehicle``).
+RESET_MESSAGE = 'vehicle reset'
+#: The supervisor's start-up settings (read-only) that make the fleet system what it is.
+START_SETTINGS = ('hpu', 'vehicle', 'vehicle_type', 'propeller_model', 'initial_x_m',
+                  'initial_y_m', 'initial_z_m', 'initial_roll_rad', 'initial_pitch_rad',
+                  'initial_yaw_rad')
 _TYPES = {s.name: s.type for s in schema.SETTINGS}
 
 

@@ -184,7 +184,8 @@ def build_fleet() -> list:
         markers = ThrusterMarkers(supervisor, thrusters)         # records through the bag
         physics.listeners.append(markers.on_physics)            # after the body wrench
         if vehicle is not None:
-            physics.listeners.append(VehicleOdometry(supervisor, system).on_physics)
+            physics.listeners.append(VehicleOdometry(
+                supervisor, system, hpu_interface.publish_vehicle_reset).on_physics)
     except BaseException:
         supervisor.discard_recording()
         for node in nodes:

@@ -36,7 +36,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .. import settings as schema
 from .local_publisher import LocalPublisher
-from ..fleet.events import EVENT_MESSAGE, event_text
+from ..fleet.events import (EVENT_MESSAGE, RESET_MESSAGE, START_MESSAGE, START_SETTINGS,
+                            event_text)
 from ..fleet.system import (FAULT_SETTINGS, HPU_SETTINGS, RUNTIME_SETTINGS, FleetSystem,
                             check_hpu_settings, hpu_defaults, thruster_defaults)
 from ..fleet.telemetry import (FIELD_INDEX, HPU_FIELD_INDEX, HPU_FIELDS, HPU_LABEL,
@@ -123,12 +124,14 @@ def _number(key: str, value: Any) -> Any:
     return value
 
 
-def settings_event(node_name: str, changes: dict, time_ns: int) -> DiagnosticArray:
-    """The ``fault_events`` message saying that ``node_name``'s ``changes`` act from ``time_ns``."""
+def settings_event(node_name: str, changes: dict, time_ns: int,
+                   message: str = EVENT_MESSAGE) -> DiagnosticArray:
+    """The ``fault_events`` message saying that ``node_name``'s ``changes`` act from ``time_ns``
+    (``message``: the kind of status, ``fleet.events``)."""
     event = DiagnosticArray()
     event.header.stamp.sec, event.header.stamp.nanosec = divmod(int(time_ns), 1_000_000_000)
     event.status = [DiagnosticStatus(
-        level=DiagnosticStatus.OK, name=node_name, message=EVENT_MESSAGE,
+        level=DiagnosticStatus.OK, name=node_name, message=message,
         values=[KeyValue(key=name, value=event_text(value)) for name, value in changes.items()])]
     return event
 
@@ -180,8 +183,13 @@ class HpuInterface:
             self._state_pub = recorder.record_local(node, self._state_pub.publisher)
         self._events_pub = recorder.record_local(node, self._events_pub.publisher)
 
-    def _publish_event(self, node_name: str, changes: dict, time_ns: int) -> None:
-        self._events_pub.publish(settings_event(node_name, changes, time_ns), time_ns)
+    def _publish_event(self, node_name: str, changes: dict, time_ns: int,
+                       message: str = EVENT_MESSAGE) -> None:
+        self._events_pub.publish(settings_event(node_name, changes, time_ns, message), time_ns)
+
+    def publish_vehicle_reset(self, time_ns: int) -> None:
+        """Say on ``fault_events`` that the vehicle is reset from ``time_ns`` (resim repeats it)."""
+        self._publish_event(self.node.get_fully_qualified_name(), {}, time_ns, RESET_MESSAGE)
 
     def _on_thruster_change(self, node, changes: dict, time_ns: int) -> None:
         self._publish_event(node.get_fully_qualified_name(), changes, time_ns)
@@ -231,11 +239,17 @@ class HpuInterface:
         self._state_pub.publish(self._state, now)
 
     def _record_start(self, snapshot) -> None:
-        """The settings given at start-up that differ from the schema's, as events at the start.
+        """At the start: the supervisor's ``START_SETTINGS`` (the HPU model, the vehicle), then
+        as events the run-time settings given at start-up that differ from the schema's.
 
-        So that resim, which starts from the defaults, starts where the live fleet did.
+        So that resim, which starts from the defaults, builds and starts the system the live
+        fleet did.
         """
         system, origin = self.system, self.system.origin_ns
+        values = self.node.settings.values
+        self._publish_event(self.node.get_fully_qualified_name(),
+                            {name: values[name] for name in START_SETTINGS if name in values},
+                            origin, START_MESSAGE)
         default_hpu = hpu_defaults(system.layout)
         hpu = {k: v for k, v in system.hpu_settings.items() if v != default_hpu[k]}
         if hpu:

@@ -61,9 +61,11 @@ class VehicleOdometry:
     driver's listeners.
     """
 
-    def __init__(self, host: Node, system) -> None:
-        """Create the publishers (recorded through ``host.recorder``) and the service."""
+    def __init__(self, host: Node, system, on_reset=None) -> None:
+        """Create the publishers (recorded through ``host.recorder``) and the service;
+        ``on_reset(time_ns)`` is told of each reset (the fleet records it on fault_events)."""
         self.host, self.system = host, system
+        self.on_reset = on_reset
         recorder = getattr(host, 'recorder', None)
         qos = fleet_qos()
 
@@ -86,8 +88,11 @@ class VehicleOdometry:
         # No exception may end the process: a failure is the service's answer.
         try:
             now = self.host.get_clock().now().nanoseconds
-            self.system.reset_vehicle(max(now, self.system.time_ns))
+            time_ns = max(now, self.system.time_ns)
+            self.system.reset_vehicle(time_ns)
             self.resets += 1
+            if self.on_reset is not None:
+                self.on_reset(time_ns)
             x, y, z = self.system.vehicle.initial_state[:3].tolist()
             response.success = True
             response.message = (f'the vehicle goes back to ({x:g}, {y:g}, {z:g}) m in '
