@@ -9,22 +9,34 @@ import signal
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 from rosutil import Process, stream
+from test_fleet_processes import wait_future
 from test_recording import only_bag
 from thruster_sim.bag.resim_cli import main as resim_main
-from thruster_sim.fleet.telemetry import FIELD_INDEX
+from thruster_sim.fleet.telemetry import FIELD_INDEX, HPU_FIELD_INDEX
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 THRUSTERS = ['hfl', 'hfr', 'hrl', 'hrr', 'vfl', 'vfr', 'vrl', 'vrr']
 
 
+def _stamp_ns(message) -> int:
+    return message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+
+
+def _xyz(vector) -> list:
+    return [vector.x, vector.y, vector.z]
+
+
 def outputs(bag):
-    """{(topic, stamp ns): numbers} of every thrust_wrench, hydraulics and body_wrench."""
+    """{(topic, stamp ns): numbers} of every thrust_wrench, hydraulics, body_wrench, hpu/state,
+    odom (position, orientation, twist) and accel; and the number of commands."""
     table, commands = {}, 0
     with AnyReader([bag], default_typestore=TYPESTORE) as reader:
         for connection, _, raw in reader.messages():
@@ -34,12 +46,44 @@ def outputs(bag):
             elif topic.endswith('thrust_wrench') or topic == '/body_wrench':
                 m = reader.deserialize(raw, connection.msgtype)
                 f, t = m.wrench.force, m.wrench.torque
-                stamp = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-                table[(topic, stamp)] = np.array([f.x, f.y, f.z, t.x, t.y, t.z])
+                table[(topic, _stamp_ns(m))] = np.array([f.x, f.y, f.z, t.x, t.y, t.z])
             elif topic.endswith('hydraulics'):
                 data = np.array(reader.deserialize(raw, connection.msgtype).data)
                 table[(topic, round(data[FIELD_INDEX['t_s']] * 1e6))] = data
+            elif topic == '/hpu/state':
+                data = np.array(reader.deserialize(raw, connection.msgtype).data)
+                table[(topic, round(data[HPU_FIELD_INDEX['t_s']] * 1e6))] = data
+            elif topic == '/odom':
+                m = reader.deserialize(raw, connection.msgtype)
+                pose, twist = m.pose.pose, m.twist.twist
+                o = pose.orientation
+                table[(topic, _stamp_ns(m))] = np.array(
+                    _xyz(pose.position) + [o.x, o.y, o.z, o.w] + _xyz(twist.linear)
+                    + _xyz(twist.angular))
+            elif topic == '/accel':
+                m = reader.deserialize(raw, connection.msgtype)
+                table[(topic, _stamp_ns(m))] = np.array(_xyz(m.accel.linear)
+                                                        + _xyz(m.accel.angular))
     return table, commands
+
+
+def assert_reproduced(live_bag, offline_bag, topics_per_tick: int) -> dict:
+    """Every live output has its offline twin, equal to 1e-9 relative (rounding); the table."""
+    live, live_commands = outputs(live_bag)
+    offline, offline_commands = outputs(offline_bag)
+    assert live_commands == offline_commands > 50
+    common = sorted(set(live) & set(offline))
+    # Nearly every live output has its offline twin (stamps on the same grid).
+    assert len(common) >= 0.99 * len(live) and len(common) > topics_per_tick * 50
+    for key in common:
+        assert np.all(np.abs(live[key] - offline[key]) <= 1e-9 * np.abs(live[key]) + 1e-12), \
+            (key, live[key], offline[key])
+    return live
+
+
+def _topics(bag) -> set:
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        return {c.topic for c in reader.connections}
 
 
 def test_resim_of_the_live_fleets_bag_reproduces_its_outputs_exactly(tmp_path, probe):
@@ -76,3 +120,72 @@ def test_resim_of_the_live_fleets_bag_reproduces_its_outputs_exactly(tmp_path, p
     hrr = [live[k][FIELD_INDEX['thrust_N']] for k in common if k[0] == '/thrusters/hrr/hydraulics']
     vfl = [live[k][FIELD_INDEX['u_v_V']] for k in common if k[0] == '/thrusters/vfl/hydraulics']
     assert max(hfl) > 2000 and min(hfl) < -1000 and min(hrr) < -1000 and max(vfl) == 2.5
+
+
+def test_resim_of_a_live_vehicle_bag_reproduces_odom_accel_and_the_reset(tmp_path, probe):
+    """vehicle:=true with a pose of its own: resim builds the same vehicle from the bag's
+    recorded start-up settings and repeats the recorded reset_vehicle."""
+    bags = tmp_path / 'bags'
+    fleet = Process('fleet', '-p', f'record_directory:={bags}', '-p', 'vehicle:=true',
+                    '-p', 'initial_x_m:=4.0', '-p', 'initial_z_m:=-6.0',
+                    '-p', 'initial_yaw_rad:=0.5', log_dir=tmp_path)
+    try:
+        probe.listen(Odometry, 'odom')
+        probe.wait_for('odom', 5, timeout=90)       # the first start compiles the vehicle step
+        surge = JointState(name=['hfl', 'hfr', 'hrl', 'hrr'], effort=[2000.0] * 4)
+        stream(probe, JointState, {'cmd_thrust': surge}, 1.0, subscribers=1)
+        client = probe.create_client(Trigger, 'reset_vehicle')
+        assert client.wait_for_service(timeout_sec=20.0)
+        response = wait_future(client.call_async(Trigger.Request()), timeout=20.0)
+        assert response.success, response.message
+        stream(probe, Float64, {'thrusters/vfl/cmd_thrust': Float64(data=-1500.0)}, 0.5)
+        last = probe.messages('odom')[-1].header.stamp
+        probe.wait_for_stamp('odom', last.sec + 1e-9 * last.nanosec + 0.3, timeout=30)
+    finally:
+        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
+    live_bag = only_bag(bags)
+    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    # 8 thrusters x 2 outputs, body_wrench, the HPU's state, odom, accel per tick
+    live = assert_reproduced(live_bag, tmp_path / 'resim', 20)
+    odom = sorted((stamp, v) for (topic, stamp), v in live.items() if topic == '/odom')
+    accel = [stamp for topic, stamp in live if topic == '/accel']
+    assert len(odom) > 150 and len(accel) == len(odom)
+    # The run did something: the surge moved the vehicle away from its initial pose, the
+    # reset put it back there (4, 0, -6) at rest, then the vertical thruster moved it again.
+    x = np.array([v[0] for _, v in odom])
+    start_index = int(np.argmax(x - 4.0 > 0.02))
+    assert start_index > 0
+    returned = [i for i in range(start_index, len(odom) - 1)
+                if x[i] - 4.0 > 0.02 and abs(x[i + 1] - 4.0) < 0.01]
+    assert returned, 'no reset seen in the live odometry'
+    assert abs(odom[returned[0] + 1][1][2] + 6.0) < 0.05
+
+
+def test_resim_of_a_live_bag_without_the_hpu_reproduces_it(tmp_path, probe):
+    """hpu:=false: resim takes the recorded setting (the paper's constant supply), and
+    --fleet-set hpu=true overrides it."""
+    bags = tmp_path / 'bags'
+    fleet = Process('fleet', '-p', f'record_directory:={bags}', '-p', 'hpu:=false',
+                    log_dir=tmp_path)
+    try:
+        probe.listen(WrenchStamped, 'body_wrench')
+        probe.wait_for('body_wrench', 5, timeout=30)
+        stream(probe, Float64, {'thrusters/hfl/cmd_thrust': Float64(data=6000.0)}, 1.0)
+        last = probe.messages('body_wrench')[-1].header.stamp
+        probe.wait_for_stamp('body_wrench', last.sec + 1e-9 * last.nanosec + 0.2, timeout=30)
+    finally:
+        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
+    live_bag = only_bag(bags)
+    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    assert not {'/hpu/state', '/hpu/supply_pressure'} & (_topics(live_bag)
+                                                         | _topics(tmp_path / 'resim'))
+    live = assert_reproduced(live_bag, tmp_path / 'resim', 17)
+    # The override: with the layout's HPU the one thruster draws from the pump and sees a
+    # little less than the constant 320 bar (README: 318.7 bar, 0.4 % less thrust).
+    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'with_hpu'),
+                       '--fleet-set', 'hpu=true']) == 0
+    assert '/hpu/state' in _topics(tmp_path / 'with_hpu')
+    with_hpu, _ = outputs(tmp_path / 'with_hpu')
+    key = max(k for k in live if k[0] == '/thrusters/hfl/hydraulics')
+    constant, fed = (table[key][FIELD_INDEX['thrust_N']] for table in (live, with_hpu))
+    assert constant > 5000 and 0.001 < 1 - fed / constant < 0.01
