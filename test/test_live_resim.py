@@ -8,7 +8,7 @@ command at its log time, so every recorded output is reproduced to rounding.
 import signal
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -41,8 +41,8 @@ def outputs(bag):
     with AnyReader([bag], default_typestore=TYPESTORE) as reader:
         for connection, _, raw in reader.messages():
             topic = connection.topic
-            if 'cmd' in topic:
-                commands += 1
+            if topic.endswith(('cmd_thrust', 'cmd_voltage')):
+                commands += 1       # what resim copies through (not cmd_wrench)
             elif topic.endswith('thrust_wrench') or topic == '/body_wrench':
                 m = reader.deserialize(raw, connection.msgtype)
                 f, t = m.wrench.force, m.wrench.torque
@@ -189,3 +189,28 @@ def test_resim_of_a_live_bag_without_the_hpu_reproduces_it(tmp_path, probe):
     key = max(k for k in live if k[0] == '/thrusters/hfl/hydraulics')
     constant, fed = (table[key][FIELD_INDEX['thrust_N']] for table in (live, with_hpu))
     assert constant > 5000 and 0.001 < 1 - fed / constant < 0.01
+
+
+def test_resim_of_a_live_bag_on_the_fleets_own_clock_reproduces_it(tmp_path, probe):
+    """clock:=true with the allocator in the process: the thrusts it hands the fleet system
+    at a period's start are recorded with that time, so resim applies them there too."""
+    bags = tmp_path / 'bags'
+    fleet = Process('fleet', '-p', f'record_directory:={bags}', '-p', 'clock:=true',
+                    '-p', 'allocator:=true', '-p', 'lockstep:=false', log_dir=tmp_path)
+    try:
+        probe.listen(WrenchStamped, 'body_wrench')
+        probe.wait_for('body_wrench', 5, timeout=30)
+        stream(probe, Wrench, {'cmd_wrench': Wrench(force=Vector3(x=3000.0))}, 0.8)
+        stream(probe, Wrench, {'cmd_wrench': Wrench(torque=Vector3(z=2000.0))}, 0.5)
+        last = probe.messages('body_wrench')[-1].header.stamp
+        probe.wait_for_stamp('body_wrench', last.sec + 1e-9 * last.nanosec + 0.3, timeout=30)
+    finally:
+        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
+    live_bag = only_bag(bags)
+    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    live = assert_reproduced(live_bag, tmp_path / 'resim', 18)
+    # The allocator drove the horizontals: a surge, then a yaw (opposite signs on a side).
+    hfl = [v for (topic, _), v in live.items() if topic == '/thrusters/hfl/thrust_wrench']
+    assert max(f[0] for f in hfl) > 500
+    body = [v for (topic, _), v in live.items() if topic == '/body_wrench']
+    assert max(b[0] for b in body) > 2000 and max(b[5] for b in body) > 1000

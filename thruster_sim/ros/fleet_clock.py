@@ -6,10 +6,11 @@ every node of the process follows the time it sets (a node-less rclpy ``TimeSour
 holds their clocks, so nothing comes back through DDS), and each publish period it
 
 1. cycles the allocator of the process (if any) at the current time t and hands its
-   thrusts to the fleet system at t.  They are published on the cmd_thrust topics only
-   for a subscriber outside the process, or when the fleet records (the thruster nodes
-   record what they take); a copy taken back by the thruster nodes lands at a later
-   tick, where the allocator's own command of that tick, stored last, supersedes it;
+   thrusts to the fleet system at t; the thruster nodes record them with that time, so
+   that resim applies them where they acted.  They are published on the cmd_thrust
+   topics only for a subscriber outside the process; a copy taken back by the thruster
+   nodes lands (and is recorded) at a later tick, where the allocator's own command of
+   that tick, stored and recorded after it, supersedes it;
 2. advances the fleet system from t to t + P (one publish period);
 3. sets the clocks to t + P, publishes /clock, then every output stamped t + P;
 4. waits: for the wall time ``real_time_factor`` allows (1 real time, k k times
@@ -94,6 +95,8 @@ class FleetClock:
                     f'publishes /clock itself and its nodes follow it; leave use_sim_time false')
         self.host, self.physics, self.system = host, physics, physics.system
         self.allocator = allocator
+        #: The thruster node of each index of the fleet system (they record its commands).
+        self._thrusters = {node.index: node for node in physics.nodes}
         self.feedback = [host.resolve_topic_name(name) for name in feedback]
         self.rtf = values['real_time_factor']
         self.lockstep = bool(values['lockstep'] and allocator is not None)
@@ -108,10 +111,10 @@ class FleetClock:
             allocator.take_clock()
             if self.lockstep:
                 allocator.held_requests = []
-            if not host.settings.values.get('record', False):
-                # The thrusts go to the fleet system directly (step): a cmd_thrust only for
-                # someone else (every thruster node of the process subscribes to its own).
-                allocator.local_thrust_subscribers = 1
+            # The thrusts go to the fleet system directly (step) and are recorded there: a
+            # cmd_thrust only for someone else (every thruster node of the process
+            # subscribes to its own).
+            allocator.local_thrust_subscribers = 1
         physics.timer.cancel()
         self.source = TimeSource()          # no node: it takes no /clock subscription
         self.source.ros_time_is_active = True
@@ -173,6 +176,7 @@ class FleetClock:
             if allocator.last is not None:
                 for index, thrust in enumerate(allocator.last[1].thrust_N.tolist()):
                     system.command_thrust(index, thrust, t)
+                    self._thrusters[index].record_local_command('thrust', thrust, t)
         snapshots = system.advance_to(t + self.period_ns)
         self.time_ns = system.time_ns
         self._set_time(self.time_ns)

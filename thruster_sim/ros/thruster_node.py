@@ -23,7 +23,7 @@ import math
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
@@ -250,6 +250,13 @@ class ThrusterNode(Node):
         if recorder is not None:
             recorder.write(data, time_ns)
         self._command(kind, deserialize_message(data, Float64).data, time_ns)
+
+    def record_local_command(self, kind: str, value: float, time_ns: int) -> None:
+        """Record a command this process handed to the fleet system itself, with its time
+        (the fleet clock's allocator: its thrusts act at a period's start, not on arrival)."""
+        recorder = self._command_recorders.get(kind)
+        if recorder is not None:
+            recorder.write(serialize_message(Float64(data=float(value))), time_ns)
 
     def record_commands(self, recorder) -> None:
         """Have this node record the commands it takes, with the times it stores them with."""
