@@ -24,6 +24,7 @@ from test_live_resim import outputs as thruster_outputs
 from test_recording import only_bag
 from test_startup_settings import run, the_error_line
 from thruster_sim.bag.resim_cli import main as resim_main
+from thruster_sim.fleet.events import EVENT_MESSAGE, START_MESSAGE
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 #: The fields issue 11 asks of hpu/state, by name (the message labels its own order).
@@ -130,8 +131,12 @@ def test_fleet_hpu_topics_diagnostics_scenario_and_resim(tmp_path, probe):
     states = [m.data for _, m in recorded['/hpu/state']]
     field = {name: i for i, name in enumerate(labels)}
     start_s = states[0][field['t_s']] - 0.01       # the first tick is one period in
+    # The settings events (the topic also says the start-up settings and vehicle resets).
     events = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, log_ns, m.status[0])
-              for log_ns, m in recorded['/fault_events']]
+              for log_ns, m in recorded['/fault_events'] if m.status[0].message == EVENT_MESSAGE]
+    (start,) = [m.status[0] for _, m in recorded['/fault_events']
+                if m.status[0].message == START_MESSAGE]
+    assert {v.key: v.value for v in start.values}['hpu'] == 'true'   # what resim builds
     assert events[0][2].name == '/thruster_vrr' and abs(events[0][0] - start_s) < 1e-6
     assert {v.key: v.value for v in events[0][2].values} == {
         'fault_motor_efficiency_loss_pct': '20.0'}

@@ -455,3 +455,92 @@ def test_sigint_and_sigterm_end_resim_with_0_and_a_complete_bag(tmp_path):
         with mcap_file.open('rb') as stream:
             summary = make_reader(stream).get_summary()
         assert sum(summary.statistics.channel_message_counts.values()) == count
+
+
+def _event(time_s: float, message: str, values: dict):
+    """A fault_events DiagnosticArray of the supervisor with one status (fleet.events)."""
+    types = TYPESTORE.types
+    sec, nanosec = divmod(BAG_START_NS + round(time_s * 1e9), 1_000_000_000)
+    return types['diagnostic_msgs/msg/DiagnosticArray'](
+        header=types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](
+            sec=sec, nanosec=nanosec), frame_id=''),
+        status=[types['diagnostic_msgs/msg/DiagnosticStatus'](
+            level=0, name='/thruster_supervisor', message=message, hardware_id='',
+            values=[types['diagnostic_msgs/msg/KeyValue'](key=k, value=v)
+                    for k, v in values.items()])])
+
+
+EVENTS = ('/fault_events', 'diagnostic_msgs/msg/DiagnosticArray')
+
+
+def test_the_recorded_start_settings_build_the_vehicle_and_its_resets_are_repeated(tmp_path):
+    """A bag whose fleet had the vehicle at (3, -2, -5) m: resim writes odom and accel from
+    there, and a recorded reset puts the vehicle back there at rest."""
+    start = {'hpu': 'true', 'vehicle': 'true', 'vehicle_type': 'quantum',
+             'propeller_model': 'four_quadrant', 'initial_x_m': '3.0', 'initial_y_m': '-2.0',
+             'initial_z_m': '-5.0', 'initial_roll_rad': '0.0', 'initial_pitch_rad': '0.0',
+             'initial_yaw_rad': '0.0'}
+    surge = [(f'/thrusters/{name}/cmd_thrust', FLOAT64, k / 100.0, float64(3000.0))
+             for k in range(200) for name in ('hfl', 'hfr', 'hrl', 'hrr')]
+    write_bag(tmp_path / 'vehicle', surge + [
+        (*EVENTS, 0.0, _event(0.0, 'settings at start', start)),
+        (*EVENTS, 1.5, _event(1.5, 'vehicle reset', {}))])
+    topics = run(tmp_path, 'resim', bag=tmp_path / 'vehicle', only={'/odom', '/accel',
+                                                                     '/body_wrench'})
+    assert len(topics['/odom']) == len(topics['/accel']) == len(topics['/body_wrench']) == 200
+    odom = {t: m for t, m in topics['/odom']}
+    assert topics['/odom'][0][1]['header']['frame_id'] == 'odom'
+    assert topics['/odom'][0][1]['child_frame_id'] == 'base_link'
+
+    def x(t_s):
+        return odom[BAG_START_NS + round(t_s * 1e9)]['pose']['pose']['position']['x']
+    # Forward under 12 kN of surge, back at x = 3 m after the reset at 1.5 s, then forward again.
+    assert x(1.5) - 3.0 > 0.05
+    assert abs(x(1.51) - 3.0) < 0.1 * (x(1.5) - 3.0)
+    assert x(1.99) > x(1.51)
+    position = odom[BAG_START_NS + round(1.51e9)]['pose']['pose']['position']
+    assert abs(position['y'] + 2.0) < 1e-3 and abs(position['z'] + 5.0) < 1e-2
+    # --fleet-set vehicle=false: no vehicle, no odom, the reset has nothing to act on.
+    topics = run(tmp_path, 'no_vehicle', '--fleet-set', 'vehicle=false',
+                 bag=tmp_path / 'vehicle')
+    assert '/odom' not in topics and '/accel' not in topics and len(topics['/body_wrench']) == 200
+
+
+def test_fleet_set_hpu_false_gives_the_constant_supply(step, tmp_path):
+    directory, with_hpu, _ = step
+    topics = run(tmp_path, 'no_hpu', '--fleet-set', 'hpu=false', bag=directory / 'step')
+    assert '/hpu/state' in with_hpu and '/hpu/state' not in topics
+    assert '/hpu/supply_pressure' not in topics
+    # The valve sees the paper's 320 bar whatever hfl draws; with the HPU a little less, so
+    # the same command gives a little less thrust (README: 318.7 bar, 0.4 % at full command).
+    constant = series(topics, '/thrusters/hfl/thrust_wrench', thrust)[1][-1]
+    fed = series(with_hpu, '/thrusters/hfl/thrust_wrench', thrust)[1][-1]
+    assert constant > 3000 and 0 < 1 - fed / constant < 0.01
+
+
+@pytest.mark.parametrize('override, words', [
+    ('hpu=maybe', ['--fleet-set', 'hpu', 'maybe', 'true or false']),
+    ('speed=3', ['--fleet-set', 'speed', 'no start-up setting', 'hpu', 'vehicle']),
+    ('hpu', ['--fleet-set', 'SETTING=VALUE']),
+    ('initial_yaw_rad=4', ['initial_yaw_rad', '4', '3.14159']),
+    ('propeller_model=quadratic', ['propeller_model', 'quadratic', 'four_quadrant', 'paper'])])
+def test_a_bad_fleet_setting_is_one_line_and_exit_2(step, tmp_path, override, words):
+    directory = step[0]
+    result = subprocess.run([str(executable('resim')), str(directory / 'step'), '-o',
+                             str(tmp_path / 'bad'), '--fleet-set', override],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'Traceback' not in result.stderr, result.stderr
+    assert all(word in lines[0] for word in words), lines[0]
+    assert not (tmp_path / 'bad').exists()
+
+
+def test_a_vehicle_file_that_cannot_be_used_is_one_line_and_exit_2(step, tmp_path, capfd):
+    directory = step[0]
+    assert resim_main(['resim', str(directory / 'step'), '-o', str(tmp_path / 'bad'),
+                       '--fleet-set', 'vehicle=true', '--fleet-set',
+                       f'vehicle_type={tmp_path / "none.yaml"}']) == 2
+    error = capfd.readouterr().err.strip()
+    assert len(error.splitlines()) == 1 and 'vehicle_type' in error and 'none.yaml' in error
+    assert not (tmp_path / 'bad').exists()
