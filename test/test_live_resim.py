@@ -192,14 +192,16 @@ def test_resim_of_a_live_bag_without_the_hpu_reproduces_it(tmp_path, probe):
 
 
 def test_resim_of_a_live_bag_on_the_fleets_own_clock_reproduces_it(tmp_path, probe):
-    """clock:=true with the allocator in the process: the thrusts it hands the fleet system
-    at a period's start are recorded with that time, so resim applies them there too."""
+    """clock:=true with the allocator and the vehicle in the process (closed_loop.launch.py's
+    fleet): the thrusts the allocator hands the fleet system at a period's start are
+    recorded with that time, so resim applies them there too."""
     bags = tmp_path / 'bags'
     fleet = Process('fleet', '-p', f'record_directory:={bags}', '-p', 'clock:=true',
-                    '-p', 'allocator:=true', '-p', 'lockstep:=false', log_dir=tmp_path)
+                    '-p', 'allocator:=true', '-p', 'lockstep:=false', '-p', 'vehicle:=true',
+                    log_dir=tmp_path)
     try:
         probe.listen(WrenchStamped, 'body_wrench')
-        probe.wait_for('body_wrench', 5, timeout=30)
+        probe.wait_for('body_wrench', 5, timeout=90)    # the first start compiles the vehicle
         stream(probe, Wrench, {'cmd_wrench': Wrench(force=Vector3(x=3000.0))}, 0.8)
         stream(probe, Wrench, {'cmd_wrench': Wrench(torque=Vector3(z=2000.0))}, 0.5)
         last = probe.messages('body_wrench')[-1].header.stamp
@@ -208,7 +210,8 @@ def test_resim_of_a_live_bag_on_the_fleets_own_clock_reproduces_it(tmp_path, pro
         assert fleet.stop(signal.SIGINT) == 0, fleet.output()
     live_bag = only_bag(bags)
     assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
-    live = assert_reproduced(live_bag, tmp_path / 'resim', 18)
+    live = assert_reproduced(live_bag, tmp_path / 'resim', 20)
+    assert any(topic == '/odom' for topic, _ in live)
     # The allocator drove the horizontals: a surge, then a yaw (opposite signs on a side).
     hfl = [v for (topic, _), v in live.items() if topic == '/thrusters/hfl/thrust_wrench']
     assert max(f[0] for f in hfl) > 500
