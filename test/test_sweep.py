@@ -338,3 +338,24 @@ def test_recorded_faults_act_on_every_variant_as_plain_resim_applies_them(tmp_pa
     assert float(rows['pump_150']['min_supply_pressure_Pa']) < float(
         rows['quantum']['min_supply_pressure_Pa'])
     assert float(rows['paper']['min_supply_pressure_Pa']) == LAYOUT.hpu.rated_pressure_Pa
+
+
+def test_a_sweep_says_which_recorded_start_settings_it_does_not_sweep(tmp_path, capfd):
+    """A bag of a fleet with the vehicle and without the HPU model: the variants have
+    neither, and the sweep says so in one warning; --fleet-set is refused with --sweep."""
+    from test_resim import EVENTS, _event
+    from test_replay import write_bag as write_messages
+    start = {'hpu': 'false', 'vehicle': 'true'}
+    write_messages(tmp_path / 'bag', [
+        ('/thrusters/hfl/cmd_thrust', FLOAT64, k / 100.0, TYPESTORE.types[FLOAT64](data=1e3))
+        for k in range(50)] + [(*EVENTS, 0.0, _event(0.0, 'settings at start', start))])
+    capfd.readouterr()
+    out = sweep(tmp_path, [{'name': 'base'}], bag=tmp_path / 'bag')
+    assert (out / 'summary.csv').is_file()
+    warnings = [line for line in capfd.readouterr().err.splitlines() if 'WARN' in line]
+    assert len(warnings) == 1 and 'hpu false' in warnings[0] and 'vehicle true' in warnings[0]
+    with pytest.raises(SystemExit) as exit_info:
+        resim_main(['resim', str(tmp_path / 'bag'), '--sweep', str(tmp_path / 'out.yaml'),
+                    '-o', str(tmp_path / 'again'), '--fleet-set', 'hpu=true'])
+    assert exit_info.value.code == 2
+    assert '--fleet-set does not apply to --sweep' in capfd.readouterr().err

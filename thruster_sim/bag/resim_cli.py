@@ -109,6 +109,8 @@ def parse_options(argv: list[str]) -> ResimOptions:
                      f'of --publish-rate-hz ({args.publish_rate_hz:g})')
     if args.variant_bags and args.sweep is None:
         parser.error('--variant-bags needs --sweep FILE')
+    if args.fleet_sets and args.sweep is not None:
+        parser.error('--fleet-set does not apply to --sweep (its variants say their HPU)')
     namespace = '/' + args.namespace.strip('/')
     return ResimOptions(args.bag, bag_directory(args.output), args.layout, tuple(args.sets),
                         tuple(args.params), args.control_curve, args.start_offset_s,
@@ -164,6 +166,10 @@ def main(argv: list[str] | None = None) -> int:
 def _sweep(options: ResimOptions, stop: StopSignals, logger: ConsoleLogger) -> int:
     from .sweep import run_sweep
     result = run_sweep(options, options.sweep, options.variant_bags, stop)
+    if result.not_swept:
+        logger.warning(f'the bag\'s fleet ran with {", ".join(result.not_swept)}: the sweep\'s '
+                       f'variants are thrusters and HPUs only (resim without --sweep '
+                       f'rebuilds that fleet)')
     logger.info(f'{stopped_prefix(stop, result.stopped)}{result.variants} variants '
                 f'({result.thrusters} thrusters in one system): simulated {result.simulated_s:.2f} s in {result.wall_s:.2f} s, '
                 f'{result.commands} commands; summary in {result.summary}')

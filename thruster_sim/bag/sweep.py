@@ -569,6 +569,8 @@ class SweepResult:
     commands: int
     summary: Path
     stopped: bool = False
+    #: The recording fleet's start-up settings the variants do not have ('vehicle true').
+    not_swept: tuple[str, ...] = ()
 
 
 def _variant_writers(variants, system: SweepFleet, directory: Path, bag: BagReader, routes,
@@ -593,7 +595,7 @@ def run_sweep(options: ResimOptions, sweep_file: Path, variant_bags: bool = Fals
 
     Raises ValueError for a bad sweep file, BagError for a bad bag or output directory.
     """
-    from .resim import bag_commands_in_window, grid_origin
+    from .resim import bag_commands_in_window, grid_origin, recorded_start_settings
     variants = load_sweep(sweep_file, options)
     directory = options.output
     if directory.exists():
@@ -606,6 +608,11 @@ def run_sweep(options: ResimOptions, sweep_file: Path, variant_bags: bool = Fals
         origin = grid_origin(bag, variants[0].layout, options.namespace, grid.period_ns,
                              window.start_ns, typestore)
         recorded = any(route.kind == 'settings' for route in routes.values())
+        start = recorded_start_settings(bag, routes, typestore)
+        # The variants are thrusters and HPUs: a vehicle, or an ideal supply the bag's
+        # fleet had (variants choose theirs with hpu: {ideal: true}), is said, not swept.
+        not_swept = tuple(f'{name} {str(value).lower()}' for name, value in start.items()
+                          if (name, value) in (('vehicle', True), ('hpu', False)))
         system = SweepFleet(variants, options.physics_rate_hz, options.publish_rate_hz,
                             origin, keep_snapshots=variant_bags, compiled=compiled,
                             recorded_faults=recorded)
@@ -645,7 +652,7 @@ def run_sweep(options: ResimOptions, sweep_file: Path, variant_bags: bool = Fals
             table.writerow([row[0]] + [f'{value:.9g}' for value in row[1:]])
     simulated = 0 if last_tick[0] is None else last_tick[0] - start_ns
     return SweepResult(len(variants), system.count, simulated * 1e-9,
-                       time.perf_counter() - wall_start, commands, summary, stopped)
+                       time.perf_counter() - wall_start, commands, summary, stopped, not_swept)
 
 
 def _drive(system: SweepFleet, bag: BagReader, routes, typestore, start_ns, stop_ns, advance,
