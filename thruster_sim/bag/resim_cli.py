@@ -171,8 +171,9 @@ def _sweep(options: ResimOptions, stop: StopSignals, logger: ConsoleLogger) -> i
                        f'variants are thrusters and HPUs only (resim without --sweep '
                        f'rebuilds that fleet)')
     logger.info(f'{stopped_prefix(stop, result.stopped)}{result.variants} variants '
-                f'({result.thrusters} thrusters in one system): simulated {result.simulated_s:.2f} s in {result.wall_s:.2f} s, '
-                f'{result.commands} commands; summary in {result.summary}')
+                f'({result.thrusters} thrusters in one system): simulated '
+                f'{result.simulated_s:.2f} s in {result.wall_s:.2f} s, {result.commands} '
+                f'commands; summary in {result.summary}')
     return 0
 
 
