@@ -114,15 +114,22 @@ def hpu_defaults(layout: VehicleLayout) -> dict[str, Any]:
     return {name: _HPU_SCHEMA[name].default_for(context) for name in HPU_SETTINGS}
 
 
-def check_hpu_settings(layout: VehicleLayout, changes: Mapping[str, Any]) -> dict[str, Any]:
-    """Return ``changes`` of HPU settings validated and coerced; SettingError for the first bad."""
-    context = schema.hpu_context(layout)
+def _validated(settings: Mapping[str, Any], changes: Mapping[str, Any], context,
+               unknown: str) -> dict[str, Any]:
+    """``changes`` validated and coerced by the schema entries ``settings``; SettingError for
+    the first bad one, ``unknown`` naming what a name outside ``settings`` is not."""
     checked = {}
     for name, value in changes.items():
-        if name not in _HPU_SCHEMA:
-            raise schema.SettingError(f'{name}: no setting of the HPU; settings: '
-                                      f'{", ".join(HPU_SETTINGS)}')
-        checked[name] = schema.validate(_HPU_SCHEMA[name], value, context)
+        if name not in settings:
+            raise schema.SettingError(f'{name}: {unknown}')
+        checked[name] = schema.validate(settings[name], value, context)
+    return checked
+
+
+def check_hpu_settings(layout: VehicleLayout, changes: Mapping[str, Any]) -> dict[str, Any]:
+    """Return ``changes`` of HPU settings validated and coerced; SettingError for the first bad."""
+    checked = _validated(_HPU_SCHEMA, changes, schema.hpu_context(layout),
+                         f'no setting of the HPU; settings: {", ".join(HPU_SETTINGS)}')
     setpoint = checked.get('hpu_pressure_setpoint_Pa')
     if setpoint is not None and layout.hpu is not None and not (
             layout.hpu.compensator_band_Pa < setpoint):
@@ -137,13 +144,9 @@ def check_thruster_settings(mount: ThrusterMount, changes: Mapping[str, Any]) ->
     No side effects.  ``control_curve`` must also exist for the thruster's type (eq. 16 is
     the HTE380BA-32's).
     """
-    context = thruster_context(mount)
-    checked = {}
-    for name, value in changes.items():
-        if name not in _SCHEMA:
-            raise schema.SettingError(f'{name}: no run-time setting of a thruster; settings: '
-                                      f'{", ".join(RUNTIME_SETTINGS + tuple(FAULT_SETTINGS))}')
-        checked[name] = schema.validate(_SCHEMA[name], value, context)
+    checked = _validated(_SCHEMA, changes, thruster_context(mount),
+                         'no run-time setting of a thruster; settings: '
+                         f'{", ".join(RUNTIME_SETTINGS + tuple(FAULT_SETTINGS))}')
     if 'control_curve' in checked:
         try:
             curve_for(mount.parameters, checked['control_curve'])
