@@ -50,6 +50,8 @@ thruster_supervisor:
     vehicle_type: "quantum"
     # With the vehicle: four_quadrant (K_T, K_Q with the advance ratio J and the quadrant, Ka 4-70 in nozzle 19A) or paper (eqs. 6-7, J = 0). (four_quadrant, paper; read-only)
     propeller_model: "four_quadrant"
+    # The vehicle's RK4 step: a whole multiple of the physics step and a whole divisor of the publish period; the advance speed is held and the thrusters' wrench averaged over it (docs/VEHICLE.md). (5e-05 – 0.01 s; read-only)
+    vehicle_step_s: 0.01
     # Initial x of base_link in odom (ENU: x east, y north, z up); also where reset_vehicle puts it. (-100000 – 100000 m; read-only)
     initial_x_m: 0.0
     # Initial y of base_link in odom (ENU: x east, y north, z up); also where reset_vehicle puts it. (-100000 – 100000 m; read-only)

@@ -307,6 +307,10 @@ SETTINGS: tuple[Setting, ...] = (
             '(K_T, K_Q with the advance ratio J and the quadrant, Ka 4-70 in nozzle 19A) or '
             'paper (eqs. 6-7, J = 0).', _VEHICLE, choices=('four_quadrant', 'paper'),
             read_only=True),
+    Setting('vehicle_step_s', FLOAT, 0.01, "The vehicle's RK4 step: a whole multiple of the "
+            'physics step and a whole divisor of the publish period; the advance speed is held '
+            "and the thrusters' wrench averaged over it (docs/VEHICLE.md).", _VEHICLE, unit='s',
+            minimum=5e-5, maximum=0.01, read_only=True),
     *(Setting(f'initial_{axis}_m', FLOAT, 0.0, f'Initial {axis} of base_link in odom (ENU: x '
               'east, y north, z up); also where reset_vehicle puts it.', _VEHICLE, unit='m',
               minimum=-1e5, maximum=1e5, read_only=True) for axis in 'xyz'),

@@ -264,6 +264,7 @@ class FleetSystem:
             if vehicle.layout is not layout:
                 raise ValueError("the vehicle part must be built on the fleet's layout")
             self.bank.stepper = vehicle.step
+            vehicle.bind(self.grid.step_ns * 1e-9, self.grid.period_ns * 1e-9)
             vehicle.prepare(self.supply if self.supply is not None else self.bank.model)
         if self.supply is not None and not self.external_supply:
             self._apply_hpu_settings({**self.hpu_settings, **check_hpu_settings(
@@ -565,10 +566,14 @@ class FleetSystem:
         step = self.grid.step_ns
         self.time_ns = max(self.time_ns,
                            self.origin_ns + (int(time_ns) - self.origin_ns) // step * step)
+        if self.vehicle is not None:
+            self.vehicle.align((self.time_ns - self.origin_ns) // step)
 
     def restart(self, origin_ns: int) -> None:
         """Put the grid's origin and the physics time at ``origin_ns`` (a clock that went back)."""
         self.origin_ns = self.time_ns = int(origin_ns)
+        if self.vehicle is not None:
+            self.vehicle.align(0)
 
     def snapshot(self) -> FleetSnapshot:
         """The outputs now, the watchdog evaluated now, no shaft rotation (a first tick)."""

@@ -1,11 +1,14 @@
 """The vehicle part of the fleet system: the rigid body the thrusters push, stepped with them.
 
-Per physics step (docs/VEHICLE.md, "Coupling with the thrusters"): from the state at
-the step's start, the vehicle's velocity relative to the water gives each thruster's
-advance speed V_A = a . (v_r + omega x r) at its mount (eq. 8's V_A); the thrusters'
-thrust and propeller torque with that V_A (eqs. 6-7, four-quadrant or the paper's J = 0
-model) give the body wrench; then the thrusters step with V_A held and the vehicle
-(Fossen's 6-DOF, RK4) with the wrench held.  Frames are ROS's: world ``odom`` ENU
+The thrusters step at the physics rate, the vehicle (Fossen's 6-DOF, RK4) every
+``vehicle_step_s``, a whole number of physics steps (docs/VEHICLE.md, "In the fleet").
+At a vehicle step's start the vehicle's velocity relative to the water gives each
+thruster's advance speed V_A = a . (v_r + omega x r) at its mount (eq. 8's V_A), held
+until the next vehicle step; at each physics step the thrusters' thrust and propeller
+torque with that V_A (eqs. 6-7, four-quadrant or the paper's J = 0 model) are summed and
+the thrusters step; the vehicle then steps under the mean body wrench of those physics
+steps.  ``vehicle_step_s`` equal to the physics step is one vehicle step per physics
+step, the wrench of that step's start.  Frames are ROS's: world ``odom`` ENU
 (x east, y north, z up, REP-103), body ``base_link`` FLU (REP-105); Fossen's NED/FRD
 equations are written in these frames in ``thruster_sim/vehicle`` (docs/VEHICLE.md).
 No ROS here.
@@ -19,6 +22,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from .. import settings as schema
 from ..layout import VehicleLayout
 from ..physics.propeller_4q import (FourQuadrantPropeller, PROPELLER_MODELS, PropellerCurve,
                                     advance_speed_map, thruster_geometry)
@@ -26,7 +30,11 @@ from ..physics.propeller_4q import (FourQuadrantPropeller, PROPELLER_MODELS, Pro
 if TYPE_CHECKING:
     from ..vehicle import VehicleParameters
 
-__all__ = ['VehicleOutputs', 'VehiclePart', 'quaternion_from_rpy']
+__all__ = ['VEHICLE_STEP_S', 'VehicleOutputs', 'VehiclePart', 'quaternion_from_rpy']
+
+#: The vehicle's step by default: one publish period at the default 100 Hz (the setting's).
+_STEP_SETTING = next(s for s in schema.SETTINGS if s.name == 'vehicle_step_s')
+VEHICLE_STEP_S = _STEP_SETTING.default
 
 
 def quaternion_from_rpy(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
@@ -54,15 +62,18 @@ class VehiclePart:
 
     ``propeller_model`` chooses eqs. (6)-(7) as printed (``paper``, J = 0) or the
     four-quadrant ducted propeller (``four_quadrant``, ``curve`` needed).  The initial pose
-    is in ``odom``; ``reset`` puts the vehicle back there, at rest.
+    is in ``odom``; ``reset`` puts the vehicle back there, at rest.  ``vehicle_step_s``: the
+    vehicle's RK4 step, a whole number of the physics steps it is stepped with.
     """
 
     def __init__(self, layout: VehicleLayout, parameters: VehicleParameters,
                  initial_position_m: Sequence[float] = (0.0, 0.0, 0.0),
                  initial_rpy_rad: Sequence[float] = (0.0, 0.0, 0.0),
                  propeller_model: str = 'four_quadrant',
-                 curve: PropellerCurve | None = None) -> None:
-        """Build the part; ValueError for a propeller model or pose it cannot use."""
+                 curve: PropellerCurve | None = None,
+                 vehicle_step_s: float = VEHICLE_STEP_S) -> None:
+        """Build the part; ValueError for a propeller model, pose or step it cannot use
+        (a SettingError naming ``vehicle_step_s`` for the step)."""
         # Imported here: the vehicle package compiles its step at import (numba), which a
         # fleet without a vehicle should not wait for.
         from ..vehicle import VehicleModel, state_at_rest
@@ -72,6 +83,7 @@ class VehiclePart:
         pose = [float(v) for v in (*initial_position_m, *initial_rpy_rad)]
         if len(pose) != 6 or not all(math.isfinite(v) for v in pose):
             raise ValueError(f'the initial pose must be 6 finite numbers, got {pose}')
+        self.vehicle_step_s = schema.validate(_STEP_SETTING, vehicle_step_s)
         self.layout = layout
         self.model = VehicleModel(parameters)
         self.initial_state = state_at_rest(pose[:3], quaternion_from_rpy(*pose[3:]))
@@ -93,20 +105,75 @@ class VehiclePart:
                                                                    np.eye(count)))
         from ..vehicle.kernel import SCRATCH_SIZE
         self._scratch = np.empty(SCRATCH_SIZE)
+        # The vehicle step in progress (vehicle/coupling.py's hold, inflow, sums): physics
+        # steps since the last vehicle step, steps summed, steps per vehicle step, the time
+        # the sums started; the held V_A; the summed thrust and reaction torque.
+        self._hold = np.zeros(4)
+        self._inflow = np.zeros(count)
+        self._sums = np.zeros((2, count))
+        self._step_s = None         # the physics step _hold[2] is for
         self._compiled = None       # (loop, tables, loads) once a model has been seen
         # Compiled (or loaded from numba's cache) now, not in the first physics step.
         from ..vehicle import coupling
         coupling.coupled_step()
 
-    def relative_velocity(self) -> np.ndarray:
-        """nu_r (6,) in base_link: the body velocity relative to the water."""
+    def relative_velocity(self, time_s: float | None = None) -> np.ndarray:
+        """nu_r (6,) in base_link: the body velocity relative to the water (at the current's
+        ``time_s``, default ``elapsed_s``)."""
         if self.model.current is None:
             return self.state[7:13]
-        return self.model.relative_velocity(self.state, self.elapsed_s)
+        return self.model.relative_velocity(
+            self.state, self.elapsed_s if time_s is None else time_s)
 
     def advance_speeds(self) -> np.ndarray:
-        """V_A (N,): each thruster's speed through the water along its axis, a . (v + w x r)."""
+        """V_A (N,) the thrusters feel now: a . (v + w x r), held since the vehicle step's start
+        while one is in progress."""
+        if self._hold[1] > 0:
+            return self._inflow.copy()
         return self._advance_map @ self.relative_velocity()
+
+    def bind(self, physics_step_s: float, publish_period_s: float) -> None:
+        """Check ``vehicle_step_s`` against the fleet's grid: a whole number of physics steps
+        and of vehicle steps a publish period; SettingError naming it otherwise."""
+        steps = self._steps_per_vehicle_step(physics_step_s)
+        periods = publish_period_s / (steps * physics_step_s)
+        if abs(periods - round(periods)) > 1e-9 * max(1.0, periods):
+            raise self._step_error(physics_step_s, publish_period_s)
+
+    def _step_error(self, physics_step_s: float, publish_period_s: float | None = None):
+        period = ('' if publish_period_s is None
+                  else f' and a whole divisor of the publish period ({publish_period_s:g} s)')
+        return schema.SettingError(
+            f'vehicle_step_s = {self.vehicle_step_s:g}: must be a whole multiple of the '
+            f'physics step ({physics_step_s:g} s){period}')
+
+    def _steps_per_vehicle_step(self, dt_s: float) -> int:
+        """Physics steps of ``dt_s`` per vehicle step (kept in ``_hold[2]``); SettingError
+        unless a whole number >= 1."""
+        if dt_s != self._step_s:
+            ratio = self.vehicle_step_s / dt_s
+            if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+                raise self._step_error(dt_s)
+            if self._hold[1] > 0:
+                raise RuntimeError('the physics step changed within a vehicle step')
+            self._hold[0] = 0.0
+            self._hold[2] = float(round(ratio))
+            self._step_s = dt_s
+        return int(self._hold[2])
+
+    def align(self, steps_since_origin: int) -> None:
+        """Put the vehicle steps back on the grid after the fleet's time jumped
+        (``FleetSystem.skip_to``, ``restart``): a vehicle step in progress is completed
+        over the physics steps it has, and the next ends on the grid."""
+        if self._step_s is None:
+            return
+        ratio, hold = int(self._hold[2]), self._hold
+        if hold[1] > 0:
+            held = int(hold[1])
+            self.wrench = self.layout.body_wrench(self._sums[0] / held, self._sums[1] / held)
+            self.model.step(self.state, self.wrench, held * self._step_s, hold[3])
+            self._sums[...] = 0.0
+        hold[0], hold[1] = float(steps_since_origin % ratio), 0.0
 
     def step(self, model, state, voltages: np.ndarray, dt_s: float, now_s: float) -> np.ndarray:
         """Step thrusters (``model``, ``state``) and vehicle together; return V_A at the end.
@@ -116,6 +183,7 @@ class VehiclePart:
         (the HPU, ``state`` its ``SupplyState``): both take V_A in ``step``.
         """
         voltages = np.asarray(voltages, dtype=float).reshape(-1, len(self.layout.thrusters))
+        self._steps_per_vehicle_step(dt_s)
         if not self._step_compiled(model, state, voltages, dt_s):
             self.step_reference(model, state, voltages, dt_s)
         self.elapsed_s += voltages.shape[0] * dt_s
@@ -124,14 +192,26 @@ class VehiclePart:
     def step_reference(self, model, state, voltages: np.ndarray, dt_s: float) -> None:
         """The numpy reference of ``step`` (leaves ``elapsed_s`` to the caller)."""
         vehicle, body_wrench = self.model, self.layout.body_wrench
-        wrench = self.wrench
+        hold, sums, inflow = self._hold, self._sums, self._inflow
+        ratio = self._steps_per_vehicle_step(dt_s)
+        phase, held = int(hold[0]), int(hold[1])
         for k, row in enumerate(voltages):
-            inflow = self.advance_speeds()
+            if held == 0:
+                # a vehicle step starts: V_A from its state, held until it ends
+                hold[3] = self.elapsed_s + k * dt_s
+                inflow[:] = self._advance_map @ self.relative_velocity(hold[3])
             thrust, torque = model.propeller_loads(state, inflow)
-            wrench = body_wrench(thrust, self._reaction_sign * torque)
+            sums[0] += thrust
+            sums[1] += self._reaction_sign * torque
             model.step(state, row, dt_s, inflow_speed_m_s=inflow)
-            vehicle.step(self.state, wrench, dt_s, self.elapsed_s + k * dt_s)
-        self.wrench = wrench
+            phase += 1
+            held += 1
+            if phase == ratio:
+                self.wrench = body_wrench(sums[0] / held, sums[1] / held)
+                vehicle.step(self.state, self.wrench, held * dt_s, hold[3])
+                sums[...] = 0.0
+                phase = held = 0
+        hold[0], hold[1] = phase, held
 
     def prepare(self, model) -> None:
         """Choose the step's path for ``model`` (compiling it or loading numba's cache) now,
@@ -152,16 +232,22 @@ class VehiclePart:
         loop, kq_table, kt_table, loads = self._compiled
         held = (state.spool_position_m, state.load_pressure_Pa, state.shaft_speed_rad_s)
         work = [np.ascontiguousarray(a, dtype=float) for a in held]
-        tau = np.empty(6)
         loop(*work, np.ascontiguousarray(voltages), model._kernel_coefficients,
              model._decay(float(dt_s)), float(dt_s), kq_table, kt_table, self._advance_map,
              self._thrust_map, self._torque_map, loads, self.state, self.model._coefficients,
-             self._scratch, float(self.elapsed_s), tau)
+             self._scratch, float(self.elapsed_s), self._wrench_out(), self._hold,
+             self._inflow, self._sums)
         for array, result in zip(held, work):
             if array is not result:
                 array[...] = result
-        self.wrench = tau
         return True
+
+    def _wrench_out(self) -> np.ndarray:
+        """``self.wrench`` as the compiled loops write it: their last vehicle step's."""
+        if not (self.wrench.dtype == np.float64 and self.wrench.flags.c_contiguous
+                and self.wrench.shape == (6,)):
+            self.wrench = np.ascontiguousarray(self.wrench, dtype=float).reshape(6)
+        return self.wrench
 
     def _step_supplied(self, model, state, voltages: np.ndarray, dt_s: float) -> bool:
         """``step`` with the HPU as one compiled loop (vehicle/coupling.supplied_step)."""
@@ -177,12 +263,11 @@ class VehiclePart:
         loads = np.ascontiguousarray(np.stack([
             model.thrust_factor * model.thruster_model.thrust_per_w2,
             self._reaction_sign * model.thruster_model.torque_per_w2]))
-        tau = np.empty(6)
         loop(*arrays, np.ascontiguousarray(voltages), model._tarr, model._harr, model._index,
              dt, model._kq_table, model._kt_table, self._advance_map, self._thrust_map,
              self._torque_map, loads, self.state, self.model._coefficients, self._scratch,
-             float(self.elapsed_s), tau, row_voltages)
-        self.wrench = tau
+             float(self.elapsed_s), self._wrench_out(), row_voltages, self._hold,
+             self._inflow, self._sums)
         return True
 
     def _compiled_for(self, model):
@@ -213,9 +298,12 @@ class VehiclePart:
         return loop, kq_table, kt_table, loads
 
     def reset(self) -> None:
-        """Put the vehicle at its initial pose, at rest (the thrusters are not touched)."""
+        """Put the vehicle at its initial pose, at rest (the thrusters are not touched); the
+        vehicle step in progress restarts from here, its sums dropped, still ending on the grid."""
         self.state[:] = self.initial_state
         self.elapsed_s = 0.0
+        self._hold[1] = 0.0
+        self._sums[...] = 0.0
 
     def outputs(self, body_wrench: np.ndarray) -> VehicleOutputs:
         """The vehicle now; the acceleration under ``body_wrench`` (the snapshot's)."""

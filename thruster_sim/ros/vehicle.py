@@ -39,7 +39,8 @@ def vehicle_part(host: Node, layout) -> VehiclePart | None:
 
     A vehicle file that cannot be used is a StartupError naming the setting.
     """
-    values = host.settings.declare(['vehicle', 'vehicle_type', 'propeller_model', *_POSE])
+    values = host.settings.declare(['vehicle', 'vehicle_type', 'propeller_model', *_POSE,
+                                    'vehicle_step_s'])
     if not values['vehicle']:
         return None
     from ..vehicle import load_vehicle_parameters   # compiles the vehicle's step (numba)
@@ -51,7 +52,8 @@ def vehicle_part(host: Node, layout) -> VehiclePart | None:
                                  f'{message}') from None
     curve = load_propeller_curve() if values['propeller_model'] == 'four_quadrant' else None
     return VehiclePart(layout, parameters, [values[k] for k in _POSE[:3]],
-                       [values[k] for k in _POSE[3:]], values['propeller_model'], curve)
+                       [values[k] for k in _POSE[3:]], values['propeller_model'], curve,
+                       vehicle_step_s=values['vehicle_step_s'])
 
 
 class VehicleOdometry:
