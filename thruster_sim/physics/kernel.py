@@ -52,6 +52,30 @@ COEFFICIENTS = (
 )
 
 
+def _heun_stage(gx, kc_p, p, w, ps, qmax, dm, cic, ap, ab, load,
+                supplied):  # pragma: no cover - compiled, inlined
+    """One Heun stage of one thruster: (Q_L, dp/dt, domega/dt), both slopes scaled (eqs. 2-6).
+
+    ``gx``, ``kc_p``: the two terms of eq. (2), K_q x_v and K_c p_L, times the stiffness
+    4 beta_e / V_t (and the supply's orifice factors); ``load``: |omega| a_q times any
+    K_Q(J)/K_Q(0) (eq. 6).  ``supplied`` (a constant at each call site): the thruster is fed
+    at ``ps`` by an HPU, where a motor circuit at the supply takes no flow beyond the
+    motor's; otherwise the supply clamp is the caller's.  The sum of eq. (3) is taken in
+    each numpy reference's order (``HydraulicThrusterModel._rhs``,
+    ``SuppliedThrusterModel._numpy_steps``), which rounds differently.
+    """
+    q = min(max(gx - kc_p, -qmax), qmax)
+    if supplied:
+        m = dm * w + cic * p
+        if (p >= ps and q > m) or (p <= -ps and q < m):
+            # at the supply: no drop across the valve, no flow beyond the motor's
+            q = m
+        dp = q - m
+    else:
+        dp = q - dm * w - cic * p
+    return q, dp, ap * p - (load + ab) * w
+
+
 def _step_loop(x, p, w, voltages, repeat, coef, decay, h):  # pragma: no cover - compiled
     """Advance x, p, w (N,) in place: row k of ``voltages`` (K, N) is held for ``repeat`` steps.
 
@@ -81,15 +105,13 @@ def _step_loop(x, p, w, voltages, repeat, coef, decay, h):  # pragma: no cover -
                 x_next = (xi - target) * di + target
                 gx_next = kq * x_next
                 # Heun predictor: slope at the start (eqs. 2-6, flow limit)
-                q = min(max(gx_now - kc * pi, -qmax), qmax)
-                k1p = q - dm * wi - cic * pi
-                k1w = ap * pi - (abs(wi) * aq + ab) * wi
+                _, k1p, k1w = _heun_stage(gx_now, kc * pi, pi, wi, pmax, qmax, dm, cic, ap,
+                                          ab, abs(wi) * aq, False)
                 p1 = min(max(k1p * h + pi, -pmax), pmax)
                 w1 = k1w * h + wi
                 # corrector: mean of the start and end slopes
-                q = min(max(gx_next - kc * p1, -qmax), qmax)
-                k2p = q - dm * w1 - cic * p1
-                k2w = ap * p1 - (abs(w1) * aq + ab) * w1
+                _, k2p, k2w = _heun_stage(gx_next, kc * p1, p1, w1, pmax, qmax, dm, cic, ap,
+                                          ab, abs(w1) * aq, False)
                 pi = min(max(pi + (k1p + k2p) * half_h, -pmax), pmax)  # solving step 9
                 wi = wi + (k1w + k2w) * half_h
                 xi, gx_now = x_next, gx_next
@@ -112,6 +134,17 @@ def _quadrant_scale(wi, va, table, i):  # pragma: no cover - compiled
     for row in range(table.shape[0] - 2, 2, -1):
         scale = scale * j + table[row, i]
     return scale if forward else scale * table[2, i]
+
+
+def _propeller_loads(w, va, thrust_per_w2, torque_per_w2, kt_table, kq_table,
+                     i):  # pragma: no cover - compiled, inlined
+    """(thrust T, propeller torque M) of thruster i at shaft speed w and V_A va (eqs. 6-7).
+
+    ``*_per_w2``: the coefficient of omega |omega|; the tables as ``scale_table`` (K_T, K_Q).
+    """
+    wa = w * abs(w)
+    return (thrust_per_w2 * wa * _quadrant_scale(w, va, kt_table, i),
+            torque_per_w2 * wa * _quadrant_scale(w, va, kq_table, i))
 
 
 def _step_loop_4q(x, p, w, voltages, repeat, coef, decay, h, inflow,
@@ -138,14 +171,14 @@ def _step_loop_4q(x, p, w, voltages, repeat, coef, decay, h, inflow,
             for _ in range(repeat):
                 x_next = (xi - target) * di + target
                 gx_next = kq * x_next
-                q = min(max(gx_now - kc * pi, -qmax), qmax)
-                k1p = q - dm * wi - cic * pi
-                k1w = ap * pi - (abs(wi) * aq * _quadrant_scale(wi, va, table, i) + ab) * wi
+                _, k1p, k1w = _heun_stage(gx_now, kc * pi, pi, wi, pmax, qmax, dm, cic, ap,
+                                          ab, abs(wi) * aq * _quadrant_scale(wi, va, table, i),
+                                          False)
                 p1 = min(max(k1p * h + pi, -pmax), pmax)
                 w1 = k1w * h + wi
-                q = min(max(gx_next - kc * p1, -qmax), qmax)
-                k2p = q - dm * w1 - cic * p1
-                k2w = ap * p1 - (abs(w1) * aq * _quadrant_scale(w1, va, table, i) + ab) * w1
+                _, k2p, k2w = _heun_stage(gx_next, kc * p1, p1, w1, pmax, qmax, dm, cic, ap,
+                                          ab, abs(w1) * aq * _quadrant_scale(w1, va, table, i),
+                                          False)
                 pi = min(max(pi + (k1p + k2p) * half_h, -pmax), pmax)
                 wi = wi + (k1w + k2w) * half_h
                 xi, gx_now = x_next, gx_next
@@ -261,16 +294,12 @@ def _coupled_loop(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, 
                         xn = (xi - target[i]) * decay[i] + target[i]
                     s = xi + xn
                     sgi = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
-                    q = min(max(kq[i] * xi * r - kc[i] * pi * ri, -g_qmax[i]), g_qmax[i])
-                    m = g_dm[i] * wi + cic[i] * pi
-                    if (pi >= ps and q > m) or (pi <= -ps and q < m):
-                        # at the supply: no drop across the valve, no flow beyond the motor's
-                        q = m
-                    k1p[i] = q - m
                     load = abs(wi) * a_q[i]
                     if four_quadrant:
                         load = load * _quadrant_scale(wi, inflow[i], table, i)
-                    k1w[i] = ap[i] * pi - (load + a_b[i]) * wi
+                    q, k1p[i], k1w[i] = _heun_stage(kq[i] * xi * r, kc[i] * pi * ri, pi, wi,
+                                                    ps, g_qmax[i], g_dm[i], cic[i], ap[i],
+                                                    a_b[i], load, True)
                     draw1 += sgi * q * inv_s[i]
                     x[i], sg[i] = xn, sgi
                 # the HPU at the step's start
@@ -294,15 +323,12 @@ def _coupled_loop(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, 
                     p0, w0, xn = p[i], w[i], x[i]
                     p1 = min(max(p0 + h * k1p[i], -ps1), ps1)
                     w1 = w0 + h * k1w[i]
-                    q = min(max(kq[i] * xn * r - kc[i] * p1 * ri, -g_qmax[i]), g_qmax[i])
-                    m = g_dm[i] * w1 + cic[i] * p1
-                    if (p1 >= ps1 and q > m) or (p1 <= -ps1 and q < m):
-                        q = m
-                    k2p = q - m
                     load = abs(w1) * a_q[i]
                     if four_quadrant:
                         load = load * _quadrant_scale(w1, inflow[i], table, i)
-                    k2w = ap[i] * p1 - (load + a_b[i]) * w1
+                    q, k2p, k2w = _heun_stage(kq[i] * xn * r, kc[i] * p1 * ri, p1, w1, ps1,
+                                              g_qmax[i], g_dm[i], cic[i], ap[i], a_b[i], load,
+                                              True)
                     draw2 += sg[i] * q * inv_s[i]
                     # the load pressure within the supply predicted for the step's end;
                     # what the clamp takes off a motor circuit goes back through the valve
@@ -354,6 +380,9 @@ def _compile():
         import numba
     except ImportError:
         return None
+    # The loops call the stage by its global name: numba resolves it to the compiled one,
+    # inlined into each loop (no call per stage).
+    globals()['_heun_stage'] = numba.njit(inline='always', nogil=True)(_heun_stage)
     vector, matrix = numba.float64[::1], numba.float64[:, ::1]
     signature = numba.boolean(vector, vector, vector, matrix, numba.int64, matrix, vector,
                               numba.float64)
@@ -385,6 +414,7 @@ def _compile_four_quadrant():
                        cache=True, nogil=True)(_quadrant_scale)
     # The loop calls the scale by its global name: numba resolves it to the compiled one.
     globals()['_quadrant_scale'] = scale
+    globals()['_propeller_loads'] = numba.njit(inline='always', nogil=True)(_propeller_loads)
     signature = numba.void(vector, vector, vector, matrix, numba.int64, matrix, vector,
                            numba.float64, vector, matrix)
     return numba.njit(signature, cache=True, nogil=True)(_step_loop_4q)
