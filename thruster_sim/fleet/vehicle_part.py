@@ -97,24 +97,25 @@ class VehiclePart:
         self.propeller = (FourQuadrantPropeller.from_parameters(
             [m.parameters for m in layout.thrusters], 'four_quadrant', curve)
             if propeller_model == 'four_quadrant' else None)
-        self.wrench = np.zeros(6)
-        count = len(layout.thrusters)
-        self._thrust_map = np.ascontiguousarray(layout.body_wrench(np.eye(count),
-                                                                   np.zeros((count, count))))
-        self._torque_map = np.ascontiguousarray(layout.body_wrench(np.zeros((count, count)),
-                                                                   np.eye(count)))
-        from ..vehicle.kernel import SCRATCH_SIZE
-        self._scratch = np.empty(SCRATCH_SIZE)
-        # The vehicle step in progress (vehicle/coupling.py's hold, inflow, sums): physics
-        # steps since the last vehicle step, steps summed, steps per vehicle step, the time
-        # the sums started; the held V_A; the summed thrust and reaction torque.
-        self._hold = np.zeros(4)
-        self._inflow = np.zeros(count)
-        self._sums = np.zeros((2, count))
-        self._step_s = None         # the physics step _hold[2] is for
-        self._compiled = None       # (loop, tables, loads) once a model has been seen
-        # Compiled (or loaded from numba's cache) now, not in the first physics step.
         from ..vehicle import coupling
+        count = len(layout.thrusters)
+        # The compiled loops' matrix of constants and vector of the vehicle step in progress
+        # (vehicle/coupling.py), the reference's too: the views below name their parts.
+        self._maps = np.zeros((coupling.maps_rows(), count))
+        self._maps[0:6] = self._advance_map.T
+        self._maps[6:12] = layout.body_wrench(np.eye(count), np.zeros((count, count)))
+        self._maps[12:18] = layout.body_wrench(np.zeros((count, count)), np.eye(count))
+        self._work = np.zeros(coupling.work_size(count))
+        # physics steps since the vehicle's last step on the grid, physics steps summed,
+        # physics steps per vehicle step, the time the sums started
+        self._hold = self._work[0:4]
+        self.wrench = self._work[4:10]      #: the body wrench of the last vehicle step
+        self._inflow = self._work[10:10 + count]     # V_A held over the vehicle step
+        self._sums = self._work[10 + count:10 + 3 * count].reshape(2, count)
+        self._step_s = None         # the physics step _hold[2] is for
+        self._compiled = None       # the loop and its tables once a model has been seen
+        self._hold_advance_speeds()
+        # Compiled (or loaded from numba's cache) now, not in the first physics step.
         coupling.coupled_step()
 
     def relative_velocity(self, time_s: float | None = None) -> np.ndarray:
@@ -126,11 +127,13 @@ class VehiclePart:
             self.state, self.elapsed_s if time_s is None else time_s)
 
     def advance_speeds(self) -> np.ndarray:
-        """V_A (N,) the thrusters feel now: a . (v + w x r), held since the vehicle step's start
-        while one is in progress."""
-        if self._hold[1] > 0:
-            return self._inflow.copy()
-        return self._advance_map @ self.relative_velocity()
+        """V_A (N,) the thrusters feel now: a . (v_r + w x r) at the vehicle step's start,
+        held over it."""
+        return self._inflow.copy()
+
+    def _hold_advance_speeds(self, time_s: float | None = None) -> None:
+        """Hold V_A of the vehicle's state now (a vehicle step starts)."""
+        self._inflow[:] = self._advance_map @ self.relative_velocity(time_s)
 
     def bind(self, physics_step_s: float, publish_period_s: float) -> None:
         """Check ``vehicle_step_s`` against the fleet's grid: a whole number of physics steps
@@ -170,9 +173,10 @@ class VehiclePart:
         ratio, hold = int(self._hold[2]), self._hold
         if hold[1] > 0:
             held = int(hold[1])
-            self.wrench = self.layout.body_wrench(self._sums[0] / held, self._sums[1] / held)
+            self.wrench[:] = self.layout.body_wrench(self._sums[0] / held, self._sums[1] / held)
             self.model.step(self.state, self.wrench, held * self._step_s, hold[3])
             self._sums[...] = 0.0
+            self._hold_advance_speeds(hold[3] + held * self._step_s)
         hold[0], hold[1] = float(steps_since_origin % ratio), 0.0
 
     def step(self, model, state, voltages: np.ndarray, dt_s: float, now_s: float) -> np.ndarray:
@@ -187,7 +191,7 @@ class VehiclePart:
         if not self._step_compiled(model, state, voltages, dt_s):
             self.step_reference(model, state, voltages, dt_s)
         self.elapsed_s += voltages.shape[0] * dt_s
-        return self.advance_speeds()
+        return self._inflow.copy()
 
     def step_reference(self, model, state, voltages: np.ndarray, dt_s: float) -> None:
         """The numpy reference of ``step`` (leaves ``elapsed_s`` to the caller)."""
@@ -197,9 +201,7 @@ class VehiclePart:
         phase, held = int(hold[0]), int(hold[1])
         for k, row in enumerate(voltages):
             if held == 0:
-                # a vehicle step starts: V_A from its state, held until it ends
                 hold[3] = self.elapsed_s + k * dt_s
-                inflow[:] = self._advance_map @ self.relative_velocity(hold[3])
             thrust, torque = model.propeller_loads(state, inflow)
             sums[0] += thrust
             sums[1] += self._reaction_sign * torque
@@ -207,10 +209,12 @@ class VehiclePart:
             phase += 1
             held += 1
             if phase == ratio:
-                self.wrench = body_wrench(sums[0] / held, sums[1] / held)
+                self.wrench[:] = body_wrench(sums[0] / held, sums[1] / held)
                 vehicle.step(self.state, self.wrench, held * dt_s, hold[3])
                 sums[...] = 0.0
                 phase = held = 0
+                # the next vehicle step starts: V_A from the new state, held until it ends
+                self._hold_advance_speeds(self.elapsed_s + (k + 1) * dt_s)
         hold[0], hold[1] = phase, held
 
     def prepare(self, model) -> None:
@@ -225,33 +229,30 @@ class VehiclePart:
             self._compiled = self._compiled_for(model)
         if not self._compiled or self.model.current is not None:
             return False
-        if not np.isfinite(voltages).all():
-            return False            # the reference path says what is wrong
         if self._compiled[0] == 'supplied':
             return self._step_supplied(model, state, voltages, dt_s)
-        loop, kq_table, kt_table, loads = self._compiled
+        loop, kq_table, kt_table = self._compiled
+        try:
+            return loop(state.spool_position_m, state.load_pressure_Pa,
+                        state.shaft_speed_rad_s, voltages, model._kernel_coefficients,
+                        model._decay(dt_s), dt_s, kq_table, kt_table, self._maps, self.state,
+                        self.model._coefficients, self._work, self.elapsed_s)
+        except TypeError:
+            pass            # not float64 or not C-contiguous: copies, then the same loop
         held = (state.spool_position_m, state.load_pressure_Pa, state.shaft_speed_rad_s)
         work = [np.ascontiguousarray(a, dtype=float) for a in held]
-        loop(*work, np.ascontiguousarray(voltages), model._kernel_coefficients,
-             model._decay(float(dt_s)), float(dt_s), kq_table, kt_table, self._advance_map,
-             self._thrust_map, self._torque_map, loads, self.state, self.model._coefficients,
-             self._scratch, float(self.elapsed_s), self._wrench_out(), self._hold,
-             self._inflow, self._sums)
+        if not loop(*work, np.ascontiguousarray(voltages), model._kernel_coefficients,
+                    model._decay(float(dt_s)), float(dt_s), kq_table, kt_table, self._maps,
+                    self.state, self.model._coefficients, self._work, float(self.elapsed_s)):
+            return False
         for array, result in zip(held, work):
             if array is not result:
                 array[...] = result
         return True
 
-    def _wrench_out(self) -> np.ndarray:
-        """``self.wrench`` as the compiled loops write it: their last vehicle step's."""
-        if not (self.wrench.dtype == np.float64 and self.wrench.flags.c_contiguous
-                and self.wrench.shape == (6,)):
-            self.wrench = np.ascontiguousarray(self.wrench, dtype=float).reshape(6)
-        return self.wrench
-
     def _step_supplied(self, model, state, voltages: np.ndarray, dt_s: float) -> bool:
         """``step`` with the HPU as one compiled loop (vehicle/coupling.supplied_step)."""
-        loop, row_voltages = self._compiled[1], self._compiled[2]
+        loop = self._compiled[1]
         t = state.thrusters
         arrays = (t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
                   state.supply_pressure_Pa, state.pump_flow_m3_s)
@@ -260,19 +261,14 @@ class VehiclePart:
         dt = float(dt_s)
         model._decay(dt)
         # the thrust fault factor may change between calls (set_thruster_fault)
-        loads = np.ascontiguousarray(np.stack([
-            model.thrust_factor * model.thruster_model.thrust_per_w2,
-            self._reaction_sign * model.thruster_model.torque_per_w2]))
-        loop(*arrays, np.ascontiguousarray(voltages), model._tarr, model._harr, model._index,
-             dt, model._kq_table, model._kt_table, self._advance_map, self._thrust_map,
-             self._torque_map, loads, self.state, self.model._coefficients, self._scratch,
-             float(self.elapsed_s), self._wrench_out(), row_voltages, self._hold,
-             self._inflow, self._sums)
-        return True
+        np.multiply(model.thrust_factor, model.thruster_model.thrust_per_w2, out=self._maps[18])
+        return loop(*arrays, np.ascontiguousarray(voltages), model._tarr, model._harr,
+                    model._index, dt, model._kq_table, model._kt_table, self._maps, self.state,
+                    self.model._coefficients, self._work, float(self.elapsed_s))
 
     def _compiled_for(self, model):
-        """(loop, K_Q table, K_T table, loads) for a plain compiled thruster model,
-        ('supplied', loop, scratch) for a compiled supplied one, or False."""
+        """(loop, K_Q table, K_T table) for a plain compiled thruster model, ('supplied',
+        loop) for a compiled supplied one, or False; the loads' rows of the maps set."""
         from ..physics.hpu import SuppliedThrusterModel
         from ..physics.model import HydraulicThrusterModel
         from ..vehicle import coupling
@@ -282,7 +278,8 @@ class VehiclePart:
             loop = coupling.supplied_step()
             if loop is None:
                 return False
-            return 'supplied', loop, np.zeros((1, model.count))
+            self._maps[19] = self._reaction_sign * model.thruster_model.torque_per_w2
+            return 'supplied', loop
         if (type(model) is not HydraulicThrusterModel or not model.compiled
                 or not self.model.compiled or model._ka_mask.any()):
             return False
@@ -293,9 +290,9 @@ class VehiclePart:
             kq_table, kt_table = model._kq_table, model._kt_table
         else:
             kq_table = kt_table = coupling.constant_table(model.count)
-        loads = np.ascontiguousarray(np.stack([model.thrust_per_w2,
-                                               self._reaction_sign * model.torque_per_w2]))
-        return loop, kq_table, kt_table, loads
+        self._maps[18] = model.thrust_per_w2
+        self._maps[19] = self._reaction_sign * model.torque_per_w2
+        return loop, kq_table, kt_table
 
     def reset(self) -> None:
         """Put the vehicle at its initial pose, at rest (the thrusters are not touched); the
@@ -304,6 +301,7 @@ class VehiclePart:
         self.elapsed_s = 0.0
         self._hold[1] = 0.0
         self._sums[...] = 0.0
+        self._hold_advance_speeds()
 
     def outputs(self, body_wrench: np.ndarray) -> VehicleOutputs:
         """The vehicle now; the acceleration under ``body_wrench`` (the snapshot's)."""

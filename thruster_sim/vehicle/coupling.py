@@ -26,74 +26,115 @@ import numpy as np
 from ..physics import kernel as thruster_kernel
 from . import kernel as vehicle_kernel
 
-__all__ = ['HOLD_SIZE', 'available', 'coupled_step', 'supplied_step']
+__all__ = ['available', 'coupled_step', 'maps_rows', 'supplied_step', 'work_size']
 
-#: Entries of ``hold``: phase, held, physics steps per vehicle step, start time of the sums.
-HOLD_SIZE = 4
+# ``work`` (one vector a vehicle, kept between calls): hold (4: physics steps since the
+# vehicle's last step on the grid, physics steps summed since it or a reset, physics steps
+# per vehicle step, the time the sums started), tau (6: the last vehicle step's body
+# wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster), the
+# vehicle kernel's scratch.  ``maps`` (20, N): G^T (6 rows: V_A = G nu), the body wrench of
+# unit thrusts (6) and of unit axial torques (6), then thrust_per_w2 and torque_per_w2
+# times the reaction sign (2).  Few arguments: numba's dispatch costs per argument.
+_TAU, _INFLOW = 4, 10
 
 
-def _held_advance_speeds(geometry, vstate, inflow):  # pragma: no cover - compiled
-    """V_A = G nu (no current: nu_r = nu) of every thruster into ``inflow``."""
-    for i in range(inflow.shape[0]):
+def work_size(count: int) -> int:
+    """Length of the ``work`` vector for ``count`` thrusters."""
+    return _INFLOW + 3 * count + vehicle_kernel.SCRATCH_SIZE
+
+
+def maps_rows() -> int:
+    """Rows of the ``maps`` matrix."""
+    return 20
+
+
+def _finite(voltages):  # pragma: no cover - compiled
+    """Whether every voltage is finite (the reference path says what is wrong otherwise)."""
+    for row in range(voltages.shape[0]):
+        for i in range(voltages.shape[1]):
+            if not np.isfinite(voltages[row, i]):
+                return False
+    return True
+
+
+def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled
+    """V_A = G nu (no current: nu_r = nu) of every thruster into the held V_A of ``work``."""
+    for i in range(maps.shape[1]):
         va = 0.0
         for c in range(6):
-            va += geometry[i, c] * vstate[7 + c]
-        inflow[i] = va
+            va += maps[c, i] * vstate[7 + c]
+        work[_INFLOW + i] = va
 
 
-def _vehicle_update(sums, held, thrust_map, torque_map, vstate, vcoef, vscratch, start, h,
-                    tau):  # pragma: no cover - compiled
-    """The mean body wrench of the ``held`` physics steps into ``tau``, then one RK4 step of
-    the vehicle over them from time ``start``; the sums are cleared."""
+def _vehicle_update(maps, vstate, vcoef, work, held, h):  # pragma: no cover - compiled
+    """The mean body wrench of the ``held`` physics steps summed in ``work`` into its tau,
+    one RK4 step of the vehicle over them, the sums cleared, V_A of the new state held."""
+    count = maps.shape[1]
+    sums = _INFLOW + count
     for c in range(6):
-        tau[c] = 0.0
-    for i in range(sums.shape[1]):
-        thrust = sums[0, i] / held
-        axial = sums[1, i] / held
+        work[_TAU + c] = 0.0
+    for i in range(count):
+        thrust = work[sums + i] / held
+        axial = work[sums + count + i] / held
         for c in range(6):
-            tau[c] += thrust_map[c, i] * thrust + torque_map[c, i] * axial
-        sums[0, i] = 0.0
-        sums[1, i] = 0.0
-    _vehicle_step(vstate, tau, vcoef, vscratch, start, h * held, 1)
+            work[_TAU + c] += maps[6 + c, i] * thrust + maps[12 + c, i] * axial
+        work[sums + i] = 0.0
+        work[sums + count + i] = 0.0
+    _vehicle_step(vstate, work[_TAU:_TAU + 6], vcoef, work[sums + 2 * count:], work[3],
+                  h * held, 1)
+    _held_advance_speeds(maps, vstate, work)
 
 
-def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, geometry, thrust_map,
-          torque_map, loads, vstate, vcoef, vscratch, t0, tau, hold, inflow,
-          sums):  # pragma: no cover - compiled
+def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, vcoef, work,
+          t0):  # pragma: no cover - compiled
     """Advance thrusters (x, p, w) by one physics step per voltage row, the vehicle
-    ``vstate`` by one step each time a vehicle step is complete.
-
-    ``loads`` rows: thrust_per_w2, torque_per_w2 times the reaction sign; ``tau`` (6,)
-    holds the last vehicle step's body wrench; ``hold``, ``inflow``, ``sums`` as in the
-    module docstring.
-    """
+    ``vstate`` by one step each time a vehicle step is complete; False (nothing done) for a
+    voltage that is not finite.  ``maps``, ``work`` as above."""
+    if not _finite(voltages):
+        return False
     u_max, amp_gain, current_max = coef[0], coef[1], coef[2]
     valve_gain, spool_max = coef[3], coef[4]
     g_kq, g_kc, g_qmax, g_dm, g_cic = coef[5], coef[6], coef[7], coef[8], coef[9]
     p_max, a_p, a_b, a_q = coef[10], coef[11], coef[12], coef[13]
     half_h = 0.5 * h
     count = x.shape[0]
+    sums = _INFLOW + count
     rows = voltages.shape[0]
-    ratio = int(hold[2])
-    phase, held = int(hold[0]), int(hold[1])
+    ratio = int(work[2])
+    phase, held = int(work[0]), int(work[1])
+    # A table of ones (constant_table, the paper's constant coefficients) scales nothing:
+    # skipped, the same numbers as multiplying by 1.0 (as physics.kernel._coupled_loop).
+    four_quadrant = kq_table.shape[0] != 4 or kt_table.shape[0] != 4
+    for i in range(count):
+        if (kq_table[2, i] != 1.0 or kq_table[3, i] != 1.0 or kt_table[2, i] != 1.0
+                or kt_table[3, i] != 1.0):
+            four_quadrant = True
     row = 0
     while row < rows:
         if held == 0:
-            hold[3] = t0 + row * h
-            _held_advance_speeds(geometry, vstate, inflow)
+            work[3] = t0 + row * h
         block = min(ratio - phase, rows - row)
         # V_A is held over the block: thruster by thruster, as physics.kernel's loops
         for i in range(count):
-            xi, pi, wi, di, va = x[i], p[i], w[i], decay[i], inflow[i]
+            xi, pi, wi, di, va = x[i], p[i], w[i], decay[i], work[_INFLOW + i]
             kq, kc, qmax, dm, cic = g_kq[i], g_kc[i], g_qmax[i], g_dm[i], g_cic[i]
             pmax, ap, ab, aq = p_max[i], a_p[i], a_b[i], a_q[i]
-            thrust_sum, axial_sum = sums[0, i], sums[1, i]
+            thrust_per_w2, torque_per_w2 = maps[18, i], maps[19, i]
+            thrust_sum, axial_sum = work[sums + i], work[sums + count + i]
             for r in range(row, row + block):
-                # the thrust and torque at the step's start (eqs. 6-7) join the sums
+                # the thrust and torque at the step's start (eqs. 6-7) join the sums;
+                # physics.kernel._propeller_loads written out, its K_Q(J)/K_Q(0) is the
+                # Heun predictor's too
                 wa = wi * abs(wi)
-                torque_scale = _scale(wi, va, kq_table, i)
-                thrust_sum += loads[0, i] * wa * _scale(wi, va, kt_table, i)
-                axial_sum += loads[1, i] * wa * torque_scale
+                if four_quadrant:
+                    torque_scale = _scale(wi, va, kq_table, i)
+                    thrust_sum += thrust_per_w2 * wa * _scale(wi, va, kt_table, i)
+                    axial_sum += torque_per_w2 * wa * torque_scale
+                    load = abs(wi) * aq * torque_scale
+                else:
+                    thrust_sum += thrust_per_w2 * wa
+                    axial_sum += torque_per_w2 * wa
+                    load = abs(wi) * aq
                 # one Heun step of thruster i (physics.kernel._step_loop_4q, repeat 1)
                 u = min(max(voltages[r, i], -u_max[i]), u_max[i])
                 current = min(max(amp_gain[i] * u, -current_max[i]), current_max[i])
@@ -101,71 +142,73 @@ def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, geometry, thrus
                 gx_now = kq * xi
                 x_next = (xi - target) * di + target
                 gx_next = kq * x_next
-                q = min(max(gx_now - kc * pi, -qmax), qmax)
-                k1p = q - dm * wi - cic * pi
-                k1w = ap * pi - (abs(wi) * aq * torque_scale + ab) * wi
+                _, k1p, k1w = _heun_stage(gx_now, kc * pi, pi, wi, pmax, qmax, dm, cic, ap, ab,
+                                          load, False)
                 p1 = min(max(k1p * h + pi, -pmax), pmax)
                 w1 = k1w * h + wi
-                q = min(max(gx_next - kc * p1, -qmax), qmax)
-                k2p = q - dm * w1 - cic * p1
-                k2w = ap * p1 - (abs(w1) * aq * _scale(w1, va, kq_table, i) + ab) * w1
+                load = abs(w1) * aq
+                if four_quadrant:
+                    load = load * _scale(w1, va, kq_table, i)
+                _, k2p, k2w = _heun_stage(gx_next, kc * p1, p1, w1, pmax, qmax, dm, cic, ap, ab,
+                                          load, False)
                 pi = min(max(pi + (k1p + k2p) * half_h, -pmax), pmax)
                 wi = wi + (k1w + k2w) * half_h
                 xi = x_next
             x[i], p[i], w[i] = xi, pi, wi
-            sums[0, i], sums[1, i] = thrust_sum, axial_sum
+            work[sums + i], work[sums + count + i] = thrust_sum, axial_sum
         row += block
         phase += block
         held += block
         if phase == ratio:
-            _vehicle_update(sums, held, thrust_map, torque_map, vstate, vcoef, vscratch,
-                            hold[3], h, tau)
+            _vehicle_update(maps, vstate, vcoef, work, held, h)
             phase = held = 0
-    hold[0], hold[1] = phase, held
+    work[0], work[1] = phase, held
+    return True
 
 
-def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt_table,
-                   geometry, thrust_map, torque_map, loads, vstate, vcoef, vscratch, t0, tau,
-                   row_voltages, hold, inflow, sums):  # pragma: no cover - compiled
+def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt_table, maps,
+                   vstate, vcoef, work, t0):  # pragma: no cover - compiled
     """Advance thrusters with their HPUs (x, p, w, ps, qc) one physics step a row and the
-    vehicle each time a vehicle step is complete.
+    vehicle each time a vehicle step is complete; False (nothing done) for a voltage that
+    is not finite.
 
     The arguments of ``physics.kernel._coupled_loop`` (row 32 of ``tarr``, V_A, is written
-    here) and of ``_loop``; ``loads`` rows: the thrust fault factor times thrust_per_w2,
-    torque_per_w2 times the reaction sign; ``row_voltages`` (1, N) scratch.
+    here) and of ``_loop``; ``maps`` rows 18-19: the thrust fault factor times
+    thrust_per_w2, torque_per_w2 times the reaction sign.
     """
+    if not _finite(voltages):
+        return False
     count = x.shape[0]
+    sums = _INFLOW + count
     va_row = tarr[32]
-    ratio = int(hold[2])
-    phase, held = int(hold[0]), int(hold[1])
-    for i in range(count):
-        va_row[i] = inflow[i]
+    ratio = int(work[2])
+    phase, held = int(work[0]), int(work[1])
     for row in range(voltages.shape[0]):
         if held == 0:
-            hold[3] = t0 + row * h
-            _held_advance_speeds(geometry, vstate, inflow)
-            for i in range(count):
-                va_row[i] = inflow[i]
+            work[3] = t0 + row * h
         for i in range(count):
             # the thrust and torque at the step's start (eqs. 6-7) join the sums
-            va = inflow[i]
-            wi = w[i]
-            wa = wi * abs(wi)
-            sums[0, i] += loads[0, i] * wa * _scale(wi, va, kt_table, i)
-            sums[1, i] += loads[1, i] * wa * _scale(wi, va, kq_table, i)
-            row_voltages[0, i] = voltages[row, i]
+            va = work[_INFLOW + i]
+            va_row[i] = va
+            thrust, axial = _propeller_loads(w[i], va, maps[18, i], maps[19, i], kt_table,
+                                             kq_table, i)
+            work[sums + i] += thrust
+            work[sums + count + i] += axial
         # one Heun step of the thrusters and their supply lines at V_A held
-        _supplied_step(x, p, w, ps, qc, row_voltages, 1, tarr, harr, index, h, kq_table)
+        _supplied_step(x, p, w, ps, qc, voltages[row:row + 1], 1, tarr, harr, index, h,
+                       kq_table)
         phase += 1
         held += 1
         if phase == ratio:
-            _vehicle_update(sums, held, thrust_map, torque_map, vstate, vcoef, vscratch,
-                            hold[3], h, tau)
+            _vehicle_update(maps, vstate, vcoef, work, held, h)
             phase = held = 0
-    hold[0], hold[1] = phase, held
+    work[0], work[1] = phase, held
+    return True
 
 
 _scale = thruster_kernel._quadrant_scale
+_heun_stage = thruster_kernel._heun_stage
+_propeller_loads = thruster_kernel._propeller_loads
 _vehicle_step = vehicle_kernel.step_one
 _supplied_step = thruster_kernel._coupled_loop
 _compiled = []
@@ -173,10 +216,16 @@ _compiled_supplied = []
 
 
 def _compile():
-    global _scale, _held_advance_speeds, _vehicle_update
-    if not (thruster_kernel.available() and vehicle_kernel.available()):
+    global _scale, _heun_stage, _propeller_loads, _finite, _held_advance_speeds
+    global _vehicle_update
+    if not (thruster_kernel.available() and vehicle_kernel.available()
+            and thruster_kernel.four_quadrant_kernel() is not None):
         return None
     import numba
+    # physics.kernel's Heun stage (eqs. 2-6) and propeller loads (eqs. 6-7), compiled with
+    # its loops (inlined where they are called)
+    _heun_stage = thruster_kernel._heun_stage
+    _propeller_loads = thruster_kernel._propeller_loads
     f64 = numba.float64
     vector, matrix = f64[::1], f64[:, ::1]
     _scale = numba.njit(f64(f64, f64, matrix, numba.int64), cache=True, nogil=True,
@@ -184,11 +233,11 @@ def _compile():
                                          if hasattr(thruster_kernel._quadrant_scale, 'py_func')
                                          else thruster_kernel._quadrant_scale)
     # called once a vehicle step, not a physics step: plain calls
+    _finite = numba.njit(inline='always', nogil=True)(_finite)
     _held_advance_speeds = numba.njit(cache=True, nogil=True)(_held_advance_speeds)
     _vehicle_update = numba.njit(cache=True, nogil=True)(_vehicle_update)
-    signature = numba.void(vector, vector, vector, matrix, matrix, vector, f64, matrix, matrix,
-                           matrix, matrix, matrix, matrix, vector, vector, vector, f64, vector,
-                           vector, vector, matrix)
+    signature = numba.boolean(vector, vector, vector, matrix, matrix, vector, f64, matrix,
+                              matrix, matrix, vector, vector, vector, f64)
     return numba.njit(signature, cache=True, nogil=True)(_loop)
 
 
@@ -204,10 +253,9 @@ def _compile_supplied():
     vector, matrix = f64[::1], f64[:, ::1]
     # Called by its global name from the loop: numba resolves it to the compiled one.
     _supplied_step = kernel
-    signature = numba.void(vector, vector, vector, vector, vector, matrix, matrix, matrix,
-                           numba.int64[::1], f64, matrix, matrix, matrix, matrix, matrix,
-                           matrix, vector, vector, vector, f64, vector, matrix, vector, vector,
-                           matrix)
+    signature = numba.boolean(vector, vector, vector, vector, vector, matrix, matrix, matrix,
+                              numba.int64[::1], f64, matrix, matrix, matrix, vector, vector,
+                              vector, f64)
     return numba.njit(signature, cache=True, nogil=True)(_supplied_loop)
 
 
