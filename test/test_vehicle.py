@@ -25,6 +25,9 @@ needs_kernel = pytest.mark.skipif(not kernel.available(), reason=NO_KERNEL)
 BOTH_PATHS = [pytest.param(False, id='numpy'),
               pytest.param(True, id='compiled', marks=needs_kernel)]
 G = 9.80665
+# The vehicle's RK4 step: 1 ms, and the fleet's default vehicle_step_s (10 ms, the step the
+# vehicle takes in the fleet unless set otherwise): the closed forms hold at both.
+STEPS = [pytest.param(1e-3, id='1ms'), pytest.param(0.01, id='10ms')]
 
 
 @pytest.fixture(scope='module')
@@ -102,8 +105,9 @@ def test_quantum_values_are_rexrov2_scaled_by_the_stated_rule(raw):
     assert 0.005 < margin < 0.02
 
 
+@pytest.mark.parametrize('dt', STEPS)
 @pytest.mark.parametrize('compiled', BOTH_PATHS)
-def test_free_surge_decay_matches_the_closed_form(quantum, raw, compiled):
+def test_free_surge_decay_matches_the_closed_form(quantum, raw, compiled, dt):
     """m u' = Xu u + Xuu |u| u (derivatives < 0): u(t) = a u0 e^-at / (a + b u0 (1 - e^-at))."""
     params = neutral(quantum)
     model = VehicleModel(params, compiled=compiled)
@@ -113,7 +117,7 @@ def test_free_surge_decay_matches_the_closed_form(quantum, raw, compiled):
     u0 = 2.0
     seconds = 10.0 if compiled else 2.0  # the numpy path is ~1000x slower
     state = state_at_rest(velocity=(u0, 0, 0, 0, 0, 0))
-    _, rows = run(model, state, np.zeros(6), seconds, record_every=250)
+    _, rows = run(model, state, np.zeros(6), seconds, dt, record_every=round(0.25 / dt))
     for t, s in rows:
         expected = a * u0 * math.exp(-a * t) / (a + b * u0 * (1.0 - math.exp(-a * t)))
         assert s[7] == pytest.approx(expected, rel=5e-3)
@@ -124,7 +128,8 @@ def test_free_surge_decay_matches_the_closed_form(quantum, raw, compiled):
     assert rows[-1][1][7] < 0.5 * u0  # it did decay
 
 
-def test_constant_thrust_settles_where_thrust_equals_drag(quantum, raw):
+@pytest.mark.parametrize('dt', STEPS)
+def test_constant_thrust_settles_where_thrust_equals_drag(quantum, raw, dt):
     """F + Xu u + Xuu u|u| = 0: u = (Xu' + sqrt(Xu'^2 + 4 Xuu' F)) / (2 Xuu'), primes = -values."""
     model = VehicleModel(neutral(quantum))
     h = raw['hydrodynamics']
@@ -132,16 +137,17 @@ def test_constant_thrust_settles_where_thrust_equals_drag(quantum, raw):
     lin, quad = -h['xU'], -h['xUabsU']
     expected = (-lin + math.sqrt(lin * lin + 4.0 * quad * force)) / (2.0 * quad)
     state = state_at_rest()
-    run(model, state, np.array([force, 0, 0, 0, 0, 0]), 40.0)
+    run(model, state, np.array([force, 0, 0, 0, 0, 0]), 40.0, dt)
     assert state[7] == pytest.approx(expected, rel=1e-4)
     np.testing.assert_allclose(state[8:13], 0.0, atol=1e-12)
     # reverse thrust: the same speed backwards (the drag law is odd in u)
     state = state_at_rest()
-    run(model, state, np.array([-force, 0, 0, 0, 0, 0]), 40.0)
+    run(model, state, np.array([-force, 0, 0, 0, 0, 0]), 40.0, dt)
     assert state[7] == pytest.approx(-expected, rel=1e-4)
 
 
-def test_roll_returns_with_the_metacentric_period(quantum, raw):
+@pytest.mark.parametrize('dt', STEPS)
+def test_roll_returns_with_the_metacentric_period(quantum, raw, dt):
     """T = 2 pi sqrt((Ixx + A44) / (rho g V GM_T)), GM_T = BG for a submerged body; no damping."""
     params = neutral(quantum, damping=False).with_changes(
         center_of_buoyancy_m=np.array(raw['center_of_buoyancy_m'], dtype=float))
@@ -152,7 +158,8 @@ def test_roll_returns_with_the_metacentric_period(quantum, raw):
     period = 2.0 * math.pi * math.sqrt(inertia / (rho * G * volume * bg))
     phi0 = math.radians(2.0)
     state = state_at_rest(quaternion_xyzw=Rotation.from_euler('x', phi0).as_quat())
-    _, rows = run(model, state, np.zeros(6), 3.2 * period, record_every=5)
+    _, rows = run(model, state, np.zeros(6), 3.2 * period, dt,
+                  record_every=max(1, round(5e-3 / dt)))
     roll = np.array([2.0 * math.atan2(s[3], s[6]) for _, s in rows])
     times = np.array([t for t, _ in rows])
     # downward zero crossings, interpolated
@@ -167,7 +174,8 @@ def test_roll_returns_with_the_metacentric_period(quantum, raw):
     assert 1.0 < period < 10.0                               # a work-class ROV's roll
 
 
-def test_kinetic_energy_is_conserved_and_the_quaternion_stays_unit(quantum):
+@pytest.mark.parametrize('dt', STEPS)
+def test_kinetic_energy_is_conserved_and_the_quaternion_stays_unit(quantum, dt):
     """No damping, thrust or restoring (W = B, CG = CB off the origin): d/dt 1/2 nu'M nu = 0."""
     added = quantum.added_mass_derivatives.copy()
     added[0, 4] = added[4, 0] = -120.0   # symmetric cross terms: a general M_A
@@ -181,7 +189,7 @@ def test_kinetic_energy_is_conserved_and_the_quaternion_stays_unit(quantum):
     energy0 = 0.5 * state[7:] @ mass @ state[7:]
     norms = []
     for _ in range(100):
-        model.step(state, np.zeros(6), 1e-3, substeps=1000)
+        model.step(state, np.zeros(6), dt, substeps=round(1.0 / dt))
         norms.append(np.linalg.norm(state[3:7]))
     energy = 0.5 * state[7:] @ mass @ state[7:]
     assert abs(energy - energy0) / energy0 < 1e-6
