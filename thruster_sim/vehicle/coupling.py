@@ -1,22 +1,17 @@
 """Thrusters and vehicle stepped together as one compiled loop (numba), when numba is installed.
 
-``fleet.vehicle_part.VehiclePart.step`` is the reference (docs/VEHICLE.md, "Coupling with
-the thrusters"): the thrusters take a Heun step every physics step h, the vehicle an RK4
-step every ``vehicle_step_s`` (a whole number of physics steps).  Over a vehicle step the
-advance speed V_A = G nu of each thruster is held (from the vehicle's state at the vehicle
-step's start) and the vehicle feels the mean over its physics steps of the thrusters' body
-wrench (eqs. 6-7 at each physics step's start).  In Python that costs about 100 us a
-physics step in small-array calls; this loop does the same arithmetic in well under one.
-Used without a water current (``nu_r = nu``); with one the reference runs.
-``supplied_step`` is the same with the thrusters fed by the HPU
-(``physics.hpu.SuppliedThrusterModel``): each physics step runs the thrusters and the
-supply line through ``physics.kernel``'s coupled loop at the held V_A.
-
-Both loops keep the vehicle step's progress between calls in ``hold`` (physics steps
-since the vehicle's last step on the grid, physics steps summed since it or since a reset,
-physics steps per vehicle step, the time the sums started), ``inflow`` (N,) the held V_A
-and ``sums`` (2, N) the summed thrust and reaction torque of each thruster: a call may
-end in the middle of a vehicle step (a command's time splits the fleet's steps).
+``fleet.vehicle_part.VehiclePart.step`` is the reference (docs/VEHICLE.md, "In the
+fleet"): the thrusters take a Heun step every physics step h, the vehicle an RK4 step every
+``vehicle_step_s`` (a whole number of physics steps).  Over a vehicle step the advance speed
+V_A = G nu of each thruster is held (from the vehicle's state at the vehicle step's start)
+and the vehicle feels the mean over its physics steps of the thrusters' body wrench (eqs.
+6-7 at each physics step's start).  In Python that costs about 100 us a physics step in
+small-array calls; this loop does the same arithmetic in well under one.  Used without a
+water current (``nu_r = nu``); with one the reference runs.  ``supplied_step`` is the same
+with the thrusters fed by the HPU (``physics.hpu.SuppliedThrusterModel``): each physics step
+runs the thrusters and the supply line through ``physics.kernel``'s coupled loop at the held
+V_A.  Both loops keep the vehicle step in progress between calls in ``work`` (below): a call
+may end inside a vehicle step (a command's time splits the fleet's steps).
 """
 
 from __future__ import annotations
@@ -55,6 +50,30 @@ def _finite(voltages):  # pragma: no cover - compiled
             if not np.isfinite(voltages[row, i]):
                 return False
     return True
+
+
+def _scales_differ(kq_table, kt_table):  # pragma: no cover - compiled, inlined
+    """False for tables of ones (constant_table, the paper's constant coefficients): their
+    scale is skipped, the same numbers as multiplying by 1.0 (as physics.kernel's loops)."""
+    if kq_table.shape[0] != 4 or kt_table.shape[0] != 4:
+        return True
+    for i in range(kq_table.shape[1]):
+        if (kq_table[2, i] != 1.0 or kq_table[3, i] != 1.0 or kt_table[2, i] != 1.0
+                or kt_table[3, i] != 1.0):
+            return True
+    return False
+
+
+def _loads(wi, va, thrust_per_w2, torque_per_w2, kt_table, kq_table, i,
+           four_quadrant):  # pragma: no cover - compiled, inlined
+    """(T, M, K_Q(J)/K_Q(0)) of thruster i at shaft speed wi and V_A va (eqs. 6-7), as
+    physics.kernel._propeller_loads, with the torque's scale for the Heun predictor."""
+    wa = wi * abs(wi)
+    if not four_quadrant:
+        return thrust_per_w2 * wa, torque_per_w2 * wa, 1.0
+    torque_scale = _scale(wi, va, kq_table, i)
+    return (thrust_per_w2 * wa * _scale(wi, va, kt_table, i), torque_per_w2 * wa * torque_scale,
+            torque_scale)
 
 
 def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled
@@ -102,13 +121,7 @@ def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, v
     rows = voltages.shape[0]
     ratio = int(work[2])
     phase, held = int(work[0]), int(work[1])
-    # A table of ones (constant_table, the paper's constant coefficients) scales nothing:
-    # skipped, the same numbers as multiplying by 1.0 (as physics.kernel._coupled_loop).
-    four_quadrant = kq_table.shape[0] != 4 or kt_table.shape[0] != 4
-    for i in range(count):
-        if (kq_table[2, i] != 1.0 or kq_table[3, i] != 1.0 or kt_table[2, i] != 1.0
-                or kt_table[3, i] != 1.0):
-            four_quadrant = True
+    four_quadrant = _scales_differ(kq_table, kt_table)
     row = 0
     while row < rows:
         if held == 0:
@@ -122,9 +135,7 @@ def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, v
             thrust_per_w2, torque_per_w2 = maps[18, i], maps[19, i]
             thrust_sum, axial_sum = work[sums + i], work[sums + count + i]
             for r in range(row, row + block):
-                # the thrust and torque at the step's start (eqs. 6-7) join the sums;
-                # physics.kernel._propeller_loads written out, its K_Q(J)/K_Q(0) is the
-                # Heun predictor's too
+                # the thrust and torque at the step's start (eqs. 6-7) join the sums
                 wa = wi * abs(wi)
                 if four_quadrant:
                     torque_scale = _scale(wi, va, kq_table, i)
@@ -183,6 +194,7 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
     va_row = tarr[32]
     ratio = int(work[2])
     phase, held = int(work[0]), int(work[1])
+    four_quadrant = _scales_differ(kq_table, kt_table)
     for row in range(voltages.shape[0]):
         if held == 0:
             work[3] = t0 + row * h
@@ -190,8 +202,8 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
             # the thrust and torque at the step's start (eqs. 6-7) join the sums
             va = work[_INFLOW + i]
             va_row[i] = va
-            thrust, axial = _propeller_loads(w[i], va, maps[18, i], maps[19, i], kt_table,
-                                             kq_table, i)
+            thrust, axial, _ = _loads(w[i], va, maps[18, i], maps[19, i], kt_table,
+                                      kq_table, i, four_quadrant)
             work[sums + i] += thrust
             work[sums + count + i] += axial
         # one Heun step of the thrusters and their supply lines at V_A held
@@ -208,7 +220,6 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
 
 _scale = thruster_kernel._quadrant_scale
 _heun_stage = thruster_kernel._heun_stage
-_propeller_loads = thruster_kernel._propeller_loads
 _vehicle_step = vehicle_kernel.step_one
 _supplied_step = thruster_kernel._coupled_loop
 _compiled = []
@@ -216,16 +227,13 @@ _compiled_supplied = []
 
 
 def _compile():
-    global _scale, _heun_stage, _propeller_loads, _finite, _held_advance_speeds
+    global _scale, _heun_stage, _loads, _scales_differ, _finite, _held_advance_speeds
     global _vehicle_update
-    if not (thruster_kernel.available() and vehicle_kernel.available()
-            and thruster_kernel.four_quadrant_kernel() is not None):
+    if not (thruster_kernel.available() and vehicle_kernel.available()):
         return None
     import numba
-    # physics.kernel's Heun stage (eqs. 2-6) and propeller loads (eqs. 6-7), compiled with
-    # its loops (inlined where they are called)
+    # physics.kernel's Heun stage (eqs. 2-6), compiled with its loops (inlined where called)
     _heun_stage = thruster_kernel._heun_stage
-    _propeller_loads = thruster_kernel._propeller_loads
     f64 = numba.float64
     vector, matrix = f64[::1], f64[:, ::1]
     _scale = numba.njit(f64(f64, f64, matrix, numba.int64), cache=True, nogil=True,
@@ -234,6 +242,8 @@ def _compile():
                                          else thruster_kernel._quadrant_scale)
     # called once a vehicle step, not a physics step: plain calls
     _finite = numba.njit(inline='always', nogil=True)(_finite)
+    _loads = numba.njit(inline='always', nogil=True)(_loads)
+    _scales_differ = numba.njit(inline='always', nogil=True)(_scales_differ)
     _held_advance_speeds = numba.njit(cache=True, nogil=True)(_held_advance_speeds)
     _vehicle_update = numba.njit(cache=True, nogil=True)(_vehicle_update)
     signature = numba.boolean(vector, vector, vector, matrix, matrix, vector, f64, matrix,
