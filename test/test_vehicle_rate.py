@@ -235,3 +235,22 @@ def test_a_vehicle_step_out_of_range_is_refused(quantum, value):
     with pytest.raises(SettingError, match='vehicle_step_s'):
         VehiclePart(quantum, load_vehicle_parameters('quantum'), propeller_model='paper',
                     vehicle_step_s=value)
+
+
+@pytest.mark.parametrize('compiled', PATHS)
+@pytest.mark.parametrize('hpu', [False, True])
+def test_the_result_does_not_depend_on_how_the_fleet_splits_its_steps(quantum, curve, hpu,
+                                                                       compiled):
+    """The fleet's calls (one a publish period, or one a physics step, as commands and clocks
+    split them) give the same numbers bit for bit: what a replay or resim relies on."""
+    runs = []
+    for per_step in (False, True):
+        system, _ = scripted_fleet(quantum, curve, hpu, 'four_quadrant', compiled=compiled)
+        if per_step:
+            snapshots = [s for k in range(1, 301) for s in system.advance_to(k * MS)]
+        else:
+            snapshots = system.advance_to(300 * MS)
+        runs.append(np.array([np.concatenate([s.vehicle.position_m, s.vehicle.twist,
+                                              s.hydraulics.ravel()]) for s in snapshots]))
+    assert len(runs[0]) == len(runs[1]) == 30
+    np.testing.assert_array_equal(runs[1], runs[0])
