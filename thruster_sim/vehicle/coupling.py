@@ -1,13 +1,17 @@
 """Thrusters and vehicle stepped together as one compiled loop (numba), when numba is installed.
 
-``fleet.vehicle_part.VehiclePart.step`` is the reference: per physics step, V_A = G nu_r
-from the vehicle's state, the thrusters' body wrench at V_A (eqs. 6-7), one Heun step of
-the thrusters (``physics.kernel``'s arithmetic with the four-quadrant K_Q) and one RK4
-step of the vehicle (``vehicle.kernel``).  In Python that costs about 100 us a step in
-small-array calls; this loop does the same arithmetic in a few us.  Used without a water
-current (``nu_r = nu``); with one the reference runs.  ``supplied_step`` is the same with
-the thrusters fed by the HPU (``physics.hpu.SuppliedThrusterModel``): each physics step
-runs the thrusters and the supply line through ``physics.kernel``'s coupled loop at V_A.
+``fleet.vehicle_part.VehiclePart.step`` is the reference (docs/VEHICLE.md, "In the
+fleet"): the thrusters take a Heun step every physics step h, the vehicle an RK4 step every
+``vehicle_step_s`` (a whole number of physics steps).  Over a vehicle step the advance speed
+V_A = G nu of each thruster is held (from the vehicle's state at the vehicle step's start)
+and the vehicle feels the mean over its physics steps of the thrusters' body wrench (eqs.
+6-7 at each physics step's start).  In Python that costs about 100 us a physics step in
+small-array calls; this loop does the same arithmetic in well under one.  Used without a
+water current (``nu_r = nu``); with one the reference runs.  ``supplied_step`` is the same
+with the thrusters fed by the HPU (``physics.hpu.SuppliedThrusterModel``): each physics step
+runs the thrusters and the supply line through ``physics.kernel``'s coupled loop at the held
+V_A.  Both loops keep the vehicle step in progress between calls in ``work`` (below): a call
+may end inside a vehicle step (a command's time splits the fleet's steps).
 """
 
 from __future__ import annotations
@@ -17,93 +21,205 @@ import numpy as np
 from ..physics import kernel as thruster_kernel
 from . import kernel as vehicle_kernel
 
-__all__ = ['available', 'coupled_step', 'supplied_step']
+__all__ = ['available', 'coupled_step', 'maps_rows', 'supplied_step', 'work_size']
+
+# ``work`` (one vector a vehicle, kept between calls): hold (4: physics steps since the
+# vehicle's last step on the grid, physics steps summed since it or a reset, physics steps
+# per vehicle step, the time the sums started), tau (6: the last vehicle step's body
+# wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster), the
+# vehicle kernel's scratch.  ``maps`` (20, N): G^T (6 rows: V_A = G nu), the body wrench of
+# unit thrusts (6) and of unit axial torques (6), then thrust_per_w2 and torque_per_w2
+# times the reaction sign (2).  Few arguments: numba's dispatch costs per argument.
+_TAU, _INFLOW = 4, 10
 
 
-def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, geometry, thrust_map,
-          torque_map, loads, vstate, vcoef, vscratch, t0, tau):  # pragma: no cover - compiled
-    """Advance thrusters (x, p, w) and the vehicle ``vstate`` by one step per voltage row.
+def work_size(count: int) -> int:
+    """Length of the ``work`` vector for ``count`` thrusters."""
+    return _INFLOW + 3 * count + vehicle_kernel.SCRATCH_SIZE
 
-    ``loads`` rows: thrust_per_w2, torque_per_w2 times the reaction sign; ``tau`` (6,)
-    returns the last step's body wrench.
-    """
+
+def maps_rows() -> int:
+    """Rows of the ``maps`` matrix."""
+    return 20
+
+
+def _finite(voltages):  # pragma: no cover - compiled
+    """Whether every voltage is finite (the reference path says what is wrong otherwise)."""
+    for row in range(voltages.shape[0]):
+        for i in range(voltages.shape[1]):
+            if not np.isfinite(voltages[row, i]):
+                return False
+    return True
+
+
+def _scales_differ(kq_table, kt_table):  # pragma: no cover - compiled, inlined
+    """False for tables of ones (constant_table, the paper's constant coefficients): their
+    scale is skipped, the same numbers as multiplying by 1.0 (as physics.kernel's loops)."""
+    if kq_table.shape[0] != 4 or kt_table.shape[0] != 4:
+        return True
+    for i in range(kq_table.shape[1]):
+        if (kq_table[2, i] != 1.0 or kq_table[3, i] != 1.0 or kt_table[2, i] != 1.0
+                or kt_table[3, i] != 1.0):
+            return True
+    return False
+
+
+def _loads(wi, va, thrust_per_w2, torque_per_w2, kt_table, kq_table, i,
+           four_quadrant):  # pragma: no cover - compiled, inlined
+    """(T, M, K_Q(J)/K_Q(0)) of thruster i at shaft speed wi and V_A va (eqs. 6-7), as
+    physics.kernel._propeller_loads, with the torque's scale for the Heun predictor."""
+    wa = wi * abs(wi)
+    if not four_quadrant:
+        return thrust_per_w2 * wa, torque_per_w2 * wa, 1.0
+    torque_scale = _scale(wi, va, kq_table, i)
+    return (thrust_per_w2 * wa * _scale(wi, va, kt_table, i), torque_per_w2 * wa * torque_scale,
+            torque_scale)
+
+
+def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled
+    """V_A = G nu (no current: nu_r = nu) of every thruster into the held V_A of ``work``."""
+    for i in range(maps.shape[1]):
+        va = 0.0
+        for c in range(6):
+            va += maps[c, i] * vstate[7 + c]
+        work[_INFLOW + i] = va
+
+
+def _vehicle_update(maps, vstate, vcoef, work, held, h):  # pragma: no cover - compiled
+    """The mean body wrench of the ``held`` physics steps summed in ``work`` into its tau,
+    one RK4 step of the vehicle over them, the sums cleared, V_A of the new state held."""
+    count = maps.shape[1]
+    sums = _INFLOW + count
+    for c in range(6):
+        work[_TAU + c] = 0.0
+    for i in range(count):
+        thrust = work[sums + i] / held
+        axial = work[sums + count + i] / held
+        for c in range(6):
+            work[_TAU + c] += maps[6 + c, i] * thrust + maps[12 + c, i] * axial
+        work[sums + i] = 0.0
+        work[sums + count + i] = 0.0
+    _vehicle_step(vstate, work[_TAU:_TAU + 6], vcoef, work[sums + 2 * count:], work[3],
+                  h * held, 1)
+    _held_advance_speeds(maps, vstate, work)
+
+
+def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, vcoef, work,
+          t0):  # pragma: no cover - compiled
+    """Advance thrusters (x, p, w) by one physics step per voltage row, the vehicle
+    ``vstate`` by one step each time a vehicle step is complete; False (nothing done) for a
+    voltage that is not finite.  ``maps``, ``work`` as above."""
+    if not _finite(voltages):
+        return False
     u_max, amp_gain, current_max = coef[0], coef[1], coef[2]
     valve_gain, spool_max = coef[3], coef[4]
     g_kq, g_kc, g_qmax, g_dm, g_cic = coef[5], coef[6], coef[7], coef[8], coef[9]
     p_max, a_p, a_b, a_q = coef[10], coef[11], coef[12], coef[13]
     half_h = 0.5 * h
     count = x.shape[0]
-    for row in range(voltages.shape[0]):
-        # the body wrench at the step's start, with V_A = G nu (no current: nu_r = nu)
-        for c in range(6):
-            tau[c] = 0.0
+    sums = _INFLOW + count
+    rows = voltages.shape[0]
+    ratio = int(work[2])
+    phase, held = int(work[0]), int(work[1])
+    four_quadrant = _scales_differ(kq_table, kt_table)
+    row = 0
+    while row < rows:
+        if held == 0:
+            work[3] = t0 + row * h
+        block = min(ratio - phase, rows - row)
+        # V_A is held over the block: thruster by thruster, as physics.kernel's loops
         for i in range(count):
-            va = 0.0
-            for c in range(6):
-                va += geometry[i, c] * vstate[7 + c]
-            wi = w[i]
-            wa = wi * abs(wi)
-            thrust = loads[0, i] * wa * _scale(wi, va, kt_table, i)
-            axial = loads[1, i] * wa * _scale(wi, va, kq_table, i)
-            for c in range(6):
-                tau[c] += thrust_map[c, i] * thrust + torque_map[c, i] * axial
-            # one Heun step of thruster i (physics.kernel._step_loop_4q, repeat 1)
-            xi, pi, di = x[i], p[i], decay[i]
+            xi, pi, wi, di, va = x[i], p[i], w[i], decay[i], work[_INFLOW + i]
             kq, kc, qmax, dm, cic = g_kq[i], g_kc[i], g_qmax[i], g_dm[i], g_cic[i]
             pmax, ap, ab, aq = p_max[i], a_p[i], a_b[i], a_q[i]
-            u = min(max(voltages[row, i], -u_max[i]), u_max[i])
-            current = min(max(amp_gain[i] * u, -current_max[i]), current_max[i])
-            target = min(max(valve_gain[i] * current, -spool_max[i]), spool_max[i])
-            gx_now = kq * xi
-            x_next = (xi - target) * di + target
-            gx_next = kq * x_next
-            q = min(max(gx_now - kc * pi, -qmax), qmax)
-            k1p = q - dm * wi - cic * pi
-            k1w = ap * pi - (abs(wi) * aq * _scale(wi, va, kq_table, i) + ab) * wi
-            p1 = min(max(k1p * h + pi, -pmax), pmax)
-            w1 = k1w * h + wi
-            q = min(max(gx_next - kc * p1, -qmax), qmax)
-            k2p = q - dm * w1 - cic * p1
-            k2w = ap * p1 - (abs(w1) * aq * _scale(w1, va, kq_table, i) + ab) * w1
-            p[i] = min(max(pi + (k1p + k2p) * half_h, -pmax), pmax)
-            w[i] = wi + (k1w + k2w) * half_h
-            x[i] = x_next
-        _vehicle_step(vstate, tau, vcoef, vscratch, t0 + row * h, h, 1)
+            thrust_per_w2, torque_per_w2 = maps[18, i], maps[19, i]
+            thrust_sum, axial_sum = work[sums + i], work[sums + count + i]
+            for r in range(row, row + block):
+                # the thrust and torque at the step's start (eqs. 6-7) join the sums
+                wa = wi * abs(wi)
+                if four_quadrant:
+                    torque_scale = _scale(wi, va, kq_table, i)
+                    thrust_sum += thrust_per_w2 * wa * _scale(wi, va, kt_table, i)
+                    axial_sum += torque_per_w2 * wa * torque_scale
+                    load = abs(wi) * aq * torque_scale
+                else:
+                    thrust_sum += thrust_per_w2 * wa
+                    axial_sum += torque_per_w2 * wa
+                    load = abs(wi) * aq
+                # one Heun step of thruster i (physics.kernel._step_loop_4q, repeat 1)
+                u = min(max(voltages[r, i], -u_max[i]), u_max[i])
+                current = min(max(amp_gain[i] * u, -current_max[i]), current_max[i])
+                target = min(max(valve_gain[i] * current, -spool_max[i]), spool_max[i])
+                gx_now = kq * xi
+                x_next = (xi - target) * di + target
+                gx_next = kq * x_next
+                _, k1p, k1w = _heun_stage(gx_now, kc * pi, pi, wi, pmax, qmax, dm, cic, ap, ab,
+                                          load, False)
+                p1 = min(max(k1p * h + pi, -pmax), pmax)
+                w1 = k1w * h + wi
+                load = abs(w1) * aq
+                if four_quadrant:
+                    load = load * _scale(w1, va, kq_table, i)
+                _, k2p, k2w = _heun_stage(gx_next, kc * p1, p1, w1, pmax, qmax, dm, cic, ap, ab,
+                                          load, False)
+                pi = min(max(pi + (k1p + k2p) * half_h, -pmax), pmax)
+                wi = wi + (k1w + k2w) * half_h
+                xi = x_next
+            x[i], p[i], w[i] = xi, pi, wi
+            work[sums + i], work[sums + count + i] = thrust_sum, axial_sum
+        row += block
+        phase += block
+        held += block
+        if phase == ratio:
+            _vehicle_update(maps, vstate, vcoef, work, held, h)
+            phase = held = 0
+    work[0], work[1] = phase, held
+    return True
 
 
-def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt_table,
-                   geometry, thrust_map, torque_map, loads, vstate, vcoef, vscratch, t0, tau,
-                   row_voltages):  # pragma: no cover - compiled
-    """Advance thrusters with their HPUs (x, p, w, ps, qc) and the vehicle, one step a row.
+def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt_table, maps,
+                   vstate, vcoef, work, t0):  # pragma: no cover - compiled
+    """Advance thrusters with their HPUs (x, p, w, ps, qc) one physics step a row and the
+    vehicle each time a vehicle step is complete; False (nothing done) for a voltage that
+    is not finite.
 
     The arguments of ``physics.kernel._coupled_loop`` (row 32 of ``tarr``, V_A, is written
-    here at each step) and of ``_loop``; ``loads`` rows: the thrust fault factor times
-    thrust_per_w2, torque_per_w2 times the reaction sign; ``row_voltages`` (1, N) scratch.
+    here) and of ``_loop``; ``maps`` rows 18-19: the thrust fault factor times
+    thrust_per_w2, torque_per_w2 times the reaction sign.
     """
+    if not _finite(voltages):
+        return False
     count = x.shape[0]
-    inflow = tarr[32]
+    sums = _INFLOW + count
+    va_row = tarr[32]
+    ratio = int(work[2])
+    phase, held = int(work[0]), int(work[1])
+    four_quadrant = _scales_differ(kq_table, kt_table)
     for row in range(voltages.shape[0]):
-        # the body wrench at the step's start, with V_A = G nu (no current: nu_r = nu)
-        for c in range(6):
-            tau[c] = 0.0
+        if held == 0:
+            work[3] = t0 + row * h
         for i in range(count):
-            va = 0.0
-            for c in range(6):
-                va += geometry[i, c] * vstate[7 + c]
-            inflow[i] = va
-            wi = w[i]
-            wa = wi * abs(wi)
-            thrust = loads[0, i] * wa * _scale(wi, va, kt_table, i)
-            axial = loads[1, i] * wa * _scale(wi, va, kq_table, i)
-            for c in range(6):
-                tau[c] += thrust_map[c, i] * thrust + torque_map[c, i] * axial
-            row_voltages[0, i] = voltages[row, i]
+            # the thrust and torque at the step's start (eqs. 6-7) join the sums
+            va = work[_INFLOW + i]
+            va_row[i] = va
+            thrust, axial, _ = _loads(w[i], va, maps[18, i], maps[19, i], kt_table,
+                                      kq_table, i, four_quadrant)
+            work[sums + i] += thrust
+            work[sums + count + i] += axial
         # one Heun step of the thrusters and their supply lines at V_A held
-        _supplied_step(x, p, w, ps, qc, row_voltages, 1, tarr, harr, index, h, kq_table)
-        _vehicle_step(vstate, tau, vcoef, vscratch, t0 + row * h, h, 1)
+        _supplied_step(x, p, w, ps, qc, voltages[row:row + 1], 1, tarr, harr, index, h,
+                       kq_table)
+        phase += 1
+        held += 1
+        if phase == ratio:
+            _vehicle_update(maps, vstate, vcoef, work, held, h)
+            phase = held = 0
+    work[0], work[1] = phase, held
+    return True
 
 
 _scale = thruster_kernel._quadrant_scale
+_heun_stage = thruster_kernel._heun_stage
 _vehicle_step = vehicle_kernel.step_one
 _supplied_step = thruster_kernel._coupled_loop
 _compiled = []
@@ -111,18 +227,27 @@ _compiled_supplied = []
 
 
 def _compile():
-    global _scale
+    global _scale, _heun_stage, _loads, _scales_differ, _finite, _held_advance_speeds
+    global _vehicle_update
     if not (thruster_kernel.available() and vehicle_kernel.available()):
         return None
     import numba
+    # physics.kernel's Heun stage (eqs. 2-6), compiled with its loops (inlined where called)
+    _heun_stage = thruster_kernel._heun_stage
     f64 = numba.float64
     vector, matrix = f64[::1], f64[:, ::1]
     _scale = numba.njit(f64(f64, f64, matrix, numba.int64), cache=True, nogil=True,
                         inline='always')(thruster_kernel._quadrant_scale.py_func
                                          if hasattr(thruster_kernel._quadrant_scale, 'py_func')
                                          else thruster_kernel._quadrant_scale)
-    signature = numba.void(vector, vector, vector, matrix, matrix, vector, f64, matrix, matrix,
-                           matrix, matrix, matrix, matrix, vector, vector, vector, f64, vector)
+    # called once a vehicle step, not a physics step: plain calls
+    _finite = numba.njit(inline='always', nogil=True)(_finite)
+    _loads = numba.njit(inline='always', nogil=True)(_loads)
+    _scales_differ = numba.njit(inline='always', nogil=True)(_scales_differ)
+    _held_advance_speeds = numba.njit(cache=True, nogil=True)(_held_advance_speeds)
+    _vehicle_update = numba.njit(cache=True, nogil=True)(_vehicle_update)
+    signature = numba.boolean(vector, vector, vector, matrix, matrix, vector, f64, matrix,
+                              matrix, matrix, vector, vector, vector, f64)
     return numba.njit(signature, cache=True, nogil=True)(_loop)
 
 
@@ -138,9 +263,9 @@ def _compile_supplied():
     vector, matrix = f64[::1], f64[:, ::1]
     # Called by its global name from the loop: numba resolves it to the compiled one.
     _supplied_step = kernel
-    signature = numba.void(vector, vector, vector, vector, vector, matrix, matrix, matrix,
-                           numba.int64[::1], f64, matrix, matrix, matrix, matrix, matrix,
-                           matrix, vector, vector, vector, f64, vector, matrix)
+    signature = numba.boolean(vector, vector, vector, vector, vector, matrix, matrix, matrix,
+                              numba.int64[::1], f64, matrix, matrix, matrix, vector, vector,
+                              vector, f64)
     return numba.njit(signature, cache=True, nogil=True)(_supplied_loop)
 
 
