@@ -183,7 +183,8 @@ def vehicle_part(layout: VehicleLayout, values: dict) -> VehiclePart | None:
         return VehiclePart(layout, parameters,
                            [values[f'initial_{axis}_m'] for axis in 'xyz'],
                            [values[f'initial_{angle}_rad'] for angle in ('roll', 'pitch', 'yaw')],
-                           values['propeller_model'], curve)
+                           values['propeller_model'], curve,
+                           vehicle_step_s=values['vehicle_step_s'])
     except (OSError, ValueError) as error:
         message = ' '.join(str(error).split())
         raise ValueError(f'vehicle_type = {values["vehicle_type"]!r}: {message}') from None

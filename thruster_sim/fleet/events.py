@@ -32,7 +32,7 @@ RESET_MESSAGE = 'vehicle reset'
 #: The supervisor's start-up settings (read-only) that make the fleet system what it is.
 START_SETTINGS = ('hpu', 'vehicle', 'vehicle_type', 'propeller_model', 'initial_x_m',
                   'initial_y_m', 'initial_z_m', 'initial_roll_rad', 'initial_pitch_rad',
-                  'initial_yaw_rad')
+                  'initial_yaw_rad', 'vehicle_step_s')
 _TYPES = {s.name: s.type for s in schema.SETTINGS}
 
 
