@@ -58,6 +58,10 @@ def _read(bag):
     return found
 
 
+def _stamp_ns(message) -> int:
+    return message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+
+
 def _hpu_states(bag):
     """{stamp us: hpu/state data} of a bag."""
     table = {}
@@ -120,8 +124,7 @@ def test_fleet_hpu_topics_diagnostics_scenario_and_resim(tmp_path, probe):
         assert fleet.stop(signal.SIGINT) == 0, fleet.output()
 
     # Over DDS: the supply pressure in Pa, the state labelled with its field names.
-    pressures = [m.fluid_pressure for m in probe.messages('hpu/supply_pressure')]
-    assert 3.1e7 < pressures[0] <= 3.21e7, pressures[:3]      # 320 bar in Pa, not bar
+    received = {_stamp_ns(m): m.fluid_pressure for m in probe.messages('hpu/supply_pressure')}
     state = probe.messages('hpu/state')[-1]
     labels = state.layout.dim[0].label.split(',')
     assert set(REQUIRED_FIELDS) <= set(labels) and len(labels) == len(state.data)
@@ -136,12 +139,17 @@ def test_fleet_hpu_topics_diagnostics_scenario_and_resim(tmp_path, probe):
     recorded = _read(bag)
     states = [m.data for _, m in recorded['/hpu/state']]
     field = {name: i for i, name in enumerate(labels)}
-    start_s = states[0][field['t_s']] - 0.01       # the first tick is one period in
     # The settings events (the topic also says the start-up settings and vehicle resets).
     events = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, log_ns, m.status[0])
               for log_ns, m in recorded['/fault_events'] if m.status[0].message == EVENT_MESSAGE]
-    (start,) = [m.status[0] for _, m in recorded['/fault_events']
-                if m.status[0].message == START_MESSAGE]
+    (start_message,) = [m for _, m in recorded['/fault_events']
+                        if m.status[0].message == START_MESSAGE]
+    start = start_message.status[0]
+    # The grid's origin: the start-up status is stamped there (a late first tick under load
+    # may publish its first state more than one period in).
+    start_s = start_message.header.stamp.sec + 1e-9 * start_message.header.stamp.nanosec
+    first_tick = (states[0][field['t_s']] - start_s) * 100          # in publish periods
+    assert first_tick >= 0.99 and abs(first_tick - round(first_tick)) < 1e-3, first_tick
     assert {v.key: v.value for v in start.values}['hpu'] == 'true'   # what resim builds
     assert events[0][2].name == '/thruster_vrr' and abs(events[0][0] - start_s) < 1e-6
     assert {v.key: v.value for v in events[0][2].values} == {
@@ -162,6 +170,12 @@ def test_fleet_hpu_topics_diagnostics_scenario_and_resim(tmp_path, probe):
                    for row in states}
     assert flow_limits[100] == 3.5e-3 and abs(flow_limits[101] - 0.2 * 3.5e-3) < 1e-15
     assert len(recorded['/hpu/supply_pressure']) == len(states)
+    # Before the faults the supply holds 320 bar, in Pa (not bar); what came over DDS is what
+    # the bag has at the same stamps.
+    pressures = {_stamp_ns(m): m.fluid_pressure for _, m in recorded['/hpu/supply_pressure']}
+    first = pressures[min(pressures)]
+    assert 3.1e7 < first <= 3.21e7, first
+    assert len(received) > 100 and all(pressures[k] == v for k, v in received.items())
 
     # resim of the faulted bag reproduces every output, the HPU's included, exactly.
     resimulated = tmp_path / 'resim'
