@@ -24,7 +24,7 @@ K(J)/K(0) at each thruster's advance speed V_A (``inflow_speed_m_s``), as in
 
 The integration is the thruster model's (exact valve lag, Heun on pressure and speed)
 with the HPU's two states in the same Heun stages.  The step runs as the compiled loop of
-``kernel.coupled_kernel()`` when numba is installed, else as the numpy code below; both do
+``kernel.supplied_kernel()`` when numba is installed, else as the numpy code below; both do
 the same arithmetic.
 """
 
@@ -204,28 +204,43 @@ class SuppliedThrusterModel:
         order = np.argsort(self.group, kind='stable')
         offsets = np.zeros(g_count + 1, dtype=np.int64)
         offsets[1:] = np.cumsum(np.bincount(self.group, minlength=g_count))
-        # offsets then order, one array for the kernel (kernel._coupled_loop)
-        self._index = np.ascontiguousarray(np.concatenate([offsets, order]), dtype=np.int64)
         self.compiled = kernel.available() if compiled is None else bool(compiled)
-        self._kernel = kernel.coupled_kernel() if self.compiled else None
+        self._kernel = kernel.supplied_kernel() if self.compiled else None
 
         tm = self.thruster_model
         rows_t = len(kernel.COEFFICIENTS)
         rows_s = rows_t + len(kernel.THRUSTER_SUPPLY_COEFFICIENTS)
         rows_c = rows_s + len(kernel.THRUSTER_CONTROLS)
         rows_h = len(kernel.HPU_COEFFICIENTS)
-        # One (rows, N) and one (rows, G) array for the kernel; the names below are views.
         rows_hc = rows_h + len(kernel.HPU_CONTROLS)
-        # rows: coefficients, supply coefficients, controls, decay, 9 scratch, V_A
-        self._tarr = np.zeros((rows_c + 1 + 9 + 1, n))
-        self._harr = np.zeros((rows_hc + len(kernel.TOTALS), g_count))
+        #: Whether K_Q of eq. (6) is scaled by the four-quadrant table (held for the kernel).
+        self._four_quadrant = tm.four_quadrant
+        if tm.four_quadrant:
+            kq_table, self._kt_table = tm._kq_table, tm._kt_table
+        else:
+            kq_table = self._kt_table = kernel.constant_table(n)
+        # One flat array for the kernel: a (rows, N) thruster array, rows: coefficients,
+        # supply coefficients, controls, decay, 9 scratch, V_A, the torque scale table; then
+        # a (rows, G) HPU array.  The names below are views.
+        table_row = rows_c + 11
+        rows = table_row + kq_table.shape[0]
+        self._data = np.zeros(rows * n + kernel.HPU_ROWS * g_count)
+        self._tarr = self._data[:rows * n].reshape(rows, n)
+        self._harr = self._data[rows * n:].reshape(kernel.HPU_ROWS, g_count)
+        self._kq_table = self._tarr[table_row:]
+        self._kq_table[:] = kq_table
+        # The kernel's header (kernel.CALL_HEADER), then offsets and order; ``_index`` is
+        # the part kernel._coupled_loop takes.
+        self._call_index = np.ascontiguousarray(np.concatenate(
+            [[table_row, int(self._four_quadrant)], offsets, order]), dtype=np.int64)
+        self._index = self._call_index[len(kernel.CALL_HEADER):]
         self._scratch = self._tarr[rows_c + 1:rows_c + 10]
         #: The advance speed V_A (m/s) the step holds (kernel row 32), set by ``step``.
         self._inflow = self._tarr[rows_c + 10]
-        if tm.four_quadrant:
-            self._kq_table, self._kt_table = tm._kq_table, tm._kt_table
-        else:
-            self._kq_table = self._kt_table = kernel.constant_table(n)
+        self._inflow_zero = True
+        self._voltage_shape = (n,)
+        #: The state arrays the last full check passed (x, p, w, p_s, Q_p), by identity.
+        self._checked = ()
         self._coef = self._tarr[:rows_t]
         self._coef[:] = tm._kernel_coefficients
         self._supply = self._tarr[rows_t:rows_s]
@@ -395,11 +410,70 @@ class SuppliedThrusterModel:
         """
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             raise CommandError(f'dt_s must be a positive finite number, got {dt_s!r}')
-        inflow = (0.0 if inflow_speed_m_s is None else
+        inflow = (None if inflow_speed_m_s is None else
                   self.thruster_model._vector(inflow_speed_m_s, 'inflow_speed_m_s'))
         t = state.thrusters
-        x, p, w = t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s
-        ps, qc = state.supply_pressure_Pa, state.pump_flow_m3_s
+        held = (t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
+                state.supply_pressure_Pa, state.pump_flow_m3_s)
+        # The arrays the last check passed are not checked again: the compiled kernel's
+        # signature refuses one changed in place since (TypeError, handled below).
+        checked = self._checked
+        if not (checked and held[0] is checked[0] and held[1] is checked[1]
+                and held[2] is checked[2] and held[3] is checked[3] and held[4] is checked[4]):
+            self._check_state(held)
+        v = voltage_V
+        if self._kernel is not None and type(v) is np.ndarray and v.dtype is _FLOAT64 \
+                and v.shape == self._voltage_shape:
+            # a float64 (N,) voltage as it is: the kernel refuses a non-finite one before
+            # any step, and a strided one by its signature (TypeError, before it runs)
+            flat, repeat = v, int(substeps)
+        else:
+            voltages = np.ascontiguousarray(
+                self.thruster_model._vector(voltage_V, 'voltage_V', rows=True))
+            repeat = int(substeps) if voltages.ndim == 1 else 1
+            flat = voltages.reshape(-1)
+        if inflow is not None:
+            self._inflow[:] = inflow
+            self._inflow_zero = False
+        elif not self._inflow_zero:
+            self._inflow[:] = 0.0
+            self._inflow_zero = True
+        dt = float(dt_s)
+        if dt != self._decay_dt:
+            self._decay(dt)
+        if self._kernel is not None:
+            try:
+                finite = self._kernel(*held, flat, repeat, dt, self._data, self._call_index)
+            except TypeError:
+                # The kernel takes contiguous arrays only (its signature is checked before
+                # it runs, so nothing was changed): strided ones are copied in and back.
+                self._checked = ()
+                self._check_state(held)
+                work = [np.ascontiguousarray(a) for a in (*held, flat)]
+                finite = self._kernel(*work[:5], work[5], repeat, dt, self._data,
+                                      self._call_index)
+                for array, result in zip(held, work):
+                    if array is not result:
+                        array[...] = result
+            if not finite:      # nothing was stepped: say which voltages
+                self.thruster_model._vector(voltage_V, 'voltage_V', rows=True)
+                raise CommandError('voltage_V is not finite')
+            return state
+        voltages = flat.reshape(-1, self.count)
+        if all(a.flags.c_contiguous for a in held):
+            self._numpy_steps(*held, voltages, repeat, self._decay_row, dt)
+            return state
+        work = [np.ascontiguousarray(a) for a in held]
+        self._numpy_steps(*work, voltages, repeat, self._decay_row, dt)
+        for array, result in zip(held, work):
+            if array is not result:  # a strided array: copied back
+                array[...] = result
+        return state
+
+    def _check_state(self, held) -> None:
+        """Raise StateError unless ``held`` (x, p, w, p_s, Q_p) are float64 arrays of the
+        model's shapes; remember them when they are contiguous (checked by identity then)."""
+        x, p, w, ps, qc = held
         n, g = (self.count,), (self.groups,)
         if not (getattr(x, 'shape', None) == getattr(p, 'shape', None)
                 == getattr(w, 'shape', None) == n
@@ -408,35 +482,12 @@ class SuppliedThrusterModel:
                              f'and HPU arrays of shape {g}')
         if not (x.dtype == p.dtype == w.dtype == ps.dtype == qc.dtype == _FLOAT64):
             raise StateError('the state must hold float64 arrays (results are stored in place)')
-        voltages = np.ascontiguousarray(
-            self.thruster_model._vector(voltage_V, 'voltage_V', rows=True))
-        repeat = int(substeps) if voltages.ndim == 1 else 1
-        voltages = voltages.reshape(-1, self.count)
-        self._inflow[:] = inflow
-        dt = float(dt_s)
-        if dt != self._decay_dt:
-            self._decay(dt)
-        if (x.flags.c_contiguous and p.flags.c_contiguous and w.flags.c_contiguous
-                and ps.flags.c_contiguous and qc.flags.c_contiguous):
-            self._advance(x, p, w, ps, qc, voltages, repeat, dt)
-            return state
-        held = (x, p, w, ps, qc)
-        work = [np.ascontiguousarray(a) for a in held]
-        self._advance(*work, voltages, repeat, dt)
-        for array, result in zip(held, work):
-            if array is not result:  # a strided array: copied back
-                array[...] = result
-        return state
-
-    def _advance(self, x, p, w, ps, qc, voltages, repeat, dt) -> None:
-        if self.compiled:
-            self._kernel(x, p, w, ps, qc, voltages, repeat, self._tarr, self._harr,
-                         self._index, dt, self._kq_table)
-        else:
-            self._numpy_steps(x, p, w, ps, qc, voltages, repeat, self._decay_row, dt)
+        if self._kernel is not None and all(a.flags.c_contiguous and a.flags.writeable
+                                            for a in held):
+            self._checked = tuple(held)
 
     def _numpy_steps(self, x, p, w, ps, qc, voltages, repeat, decay, h) -> None:
-        """The reference path: kernel.coupled_kernel's arithmetic, vectorised over thrusters."""
+        """The reference path: kernel._coupled_steps' arithmetic, vectorised over thrusters."""
         c = self._coef
         u_max, amp_gain, current_max, valve_gain, spool_max = c[0], c[1], c[2], c[3], c[4]
         g_kq, g_kc, g_qmax, g_dm, g_cic = c[5], c[6], c[7], c[8], c[9]

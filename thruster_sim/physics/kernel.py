@@ -29,9 +29,10 @@ import numpy as np
 
 _TWO_PI = 2.0 * math.pi
 
-__all__ = ['COEFFICIENTS', 'HPU_COEFFICIENTS', 'HPU_CONTROLS', 'THRUSTER_CONTROLS',
-           'THRUSTER_SUPPLY_COEFFICIENTS', 'TOTALS', 'available', 'coefficient_array',
-           'constant_table', 'coupled_kernel', 'four_quadrant_kernel', 'step_kernel']
+__all__ = ['CALL_HEADER', 'COEFFICIENTS', 'HPU_COEFFICIENTS', 'HPU_CONTROLS', 'HPU_ROWS',
+           'THRUSTER_CONTROLS', 'THRUSTER_SUPPLY_COEFFICIENTS', 'TOTALS', 'available',
+           'coefficient_array', 'constant_table', 'coupled_kernel', 'four_quadrant_kernel',
+           'step_kernel', 'supplied_kernel']
 
 #: Rows of the coefficient array ``step_kernel`` takes, in order (each of shape (N,)).
 COEFFICIENTS = (
@@ -221,8 +222,8 @@ HPU_CONTROLS = (
 TOTALS = ('pump', 'thrusters', 'other', 'leak', 'relief', 'makeup')
 
 
-def _coupled_loop(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h,
-                  table):  # pragma: no cover - compiled
+def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h, table,
+                   four_quadrant):  # pragma: no cover - compiled
     """Advance thrusters and their HPUs together in place, group by group (hpu.py, eqs. 1-6).
 
     ``tarr`` stacks COEFFICIENTS, THRUSTER_SUPPLY_COEFFICIENTS, THRUSTER_CONTROLS, the
@@ -231,21 +232,15 @@ def _coupled_loop(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, 
     offsets (G + 1) then order (N): the thrusters fed by HPU g are
     ``order[offsets[g]:offsets[g + 1]]``, in increasing index.  Row 32 of ``tarr`` is each
     thruster's advance speed V_A, held for the call; ``table`` is the propeller's
-    ``scale_table('torque')`` (K_Q of eq. 6 scaled by K_Q(J)/K_Q(0) at each stage's shaft
-    speed; a table of ones for the constant coefficients).  (Few arguments: numba's
-    dispatch costs per argument, which matters for a fleet of eight.)
+    ``scale_table('torque')``: with ``four_quadrant``, K_Q of eq. (6) is scaled by
+    K_Q(J)/K_Q(0) at each stage's shaft speed; without, by nothing (the constant
+    coefficients).
     """
     groups = ps_arr.shape[0]
     offsets, order = index[:groups + 1], index[groups + 1:]
     coef = tarr
     supply, controls, decay, scratch = tarr[14:16], tarr[16:22], tarr[22], tarr[23:32]
     inflow = tarr[32]
-    # A table of ones (constant_table: K(J)/K(0) = 1 in both directions) scales nothing:
-    # skipped, the same numbers as multiplying by 1.0.
-    four_quadrant = table.shape[0] != 4
-    for i in range(table.shape[1]):
-        if table[2, i] != 1.0 or table[3, i] != 1.0:
-            four_quadrant = True
     hcoef, hctl, totals = harr[0:7], harr[7:12], harr[12:18]
     u_max, amp_gain, current_max = coef[0], coef[1], coef[2]
     valve_gain, spool_max = coef[3], coef[4]
@@ -372,6 +367,54 @@ def _coupled_loop(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, 
         totals[5, g] += v_makeup
 
 
+def _coupled_loop(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h,
+                  table):  # pragma: no cover - compiled
+    """``_coupled_steps`` for a caller that holds no four-quadrant flag: found from ``table``.
+
+    A table of ones (``constant_table``: K(J)/K(0) = 1 in both directions) scales nothing:
+    skipped, the same numbers as multiplying by 1.0.  The scan costs a pass over the table
+    at every call; ``SuppliedThrusterModel`` holds the flag and calls ``_supplied_call``.
+    """
+    four_quadrant = table.shape[0] != 4
+    for i in range(table.shape[1]):
+        if table[2, i] != 1.0 or table[3, i] != 1.0:
+            four_quadrant = True
+    _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h, table,
+                   four_quadrant)
+
+
+#: Entries of the header ``_supplied_call``'s ``index`` starts with, before ``_coupled_steps``'s.
+CALL_HEADER = (
+    'table_row',      # the first row of the torque scale_table in the thruster array
+    'four_quadrant',  # 1: K_Q scaled by the table (eq. 6); 0: the constant coefficients
+)
+#: Rows of the HPU array (HPU_COEFFICIENTS, HPU_CONTROLS, TOTALS).
+HPU_ROWS = len(HPU_COEFFICIENTS) + len(HPU_CONTROLS) + len(TOTALS)
+
+
+def _supplied_call(x, p, w, ps, qc, voltages, repeat, h, data,
+                   index):  # pragma: no cover - compiled
+    """``SuppliedThrusterModel.step``'s one call: ``_coupled_steps`` on packed arguments.
+
+    ``voltages``: k x N voltages, row after row, flat; ``data``: the thruster array
+    (``_coupled_steps``' ``tarr`` with the torque ``scale_table`` from row ``table_row`` on),
+    flat, then the HPU array (HPU_ROWS, G), flat; ``index``: CALL_HEADER, then
+    ``_coupled_steps``' index.  Returns False, with nothing changed, when a voltage is NaN or
+    infinite (True when done).  (Few arguments: numba's dispatch costs per argument, which
+    matters for a fleet of eight.)
+    """
+    for k in range(voltages.shape[0]):
+        if not np.isfinite(voltages[k]):
+            return False
+    count, groups = x.shape[0], ps.shape[0]
+    thruster_size = data.shape[0] - HPU_ROWS * groups
+    tarr = data[:thruster_size].reshape((thruster_size // count, count))
+    harr = data[thruster_size:].reshape((HPU_ROWS, groups))
+    _coupled_steps(x, p, w, ps, qc, voltages.reshape((voltages.shape[0] // count, count)),
+                   repeat, tarr, harr, index[2:], h, tarr[index[0]:], index[1] != 0)
+    return True
+
+
 def _compile():
     """Return the compiled loop, or None when numba is missing or switched off."""
     if os.environ.get('THRUSTER_SIM_NUMBA', '1').strip().lower() in ('0', 'false', 'no', 'off'):
@@ -399,9 +442,17 @@ def _compile_coupled():
     vector, matrix = numba.float64[::1], numba.float64[:, ::1]
     index = numba.int64[::1]
     four_quadrant_kernel()      # the compiled _quadrant_scale the loop calls by name
-    signature = numba.void(vector, vector, vector, vector, vector, matrix, numba.int64, matrix,
-                           matrix, index, numba.float64, matrix)
-    return numba.njit(signature, cache=True, nogil=True)(_coupled_loop)
+    arguments = (vector, vector, vector, vector, vector, matrix, numba.int64, matrix, matrix,
+                 index, numba.float64, matrix)
+    # The entries call the steps by their global name: numba resolves it to the compiled one.
+    steps = numba.njit(numba.void(*arguments, numba.boolean), cache=True,
+                       nogil=True)(_coupled_steps)
+    globals()['_coupled_steps'] = steps
+    legacy = numba.njit(numba.void(*arguments), cache=True, nogil=True)(_coupled_loop)
+    call = numba.njit(numba.boolean(vector, vector, vector, vector, vector, vector, numba.int64,
+                                    numba.float64, vector, index), cache=True,
+                      nogil=True)(_supplied_call)
+    return legacy, call
 
 
 def _compile_four_quadrant():
@@ -432,11 +483,20 @@ def four_quadrant_kernel():
     return _four_quadrant[0]
 
 
-def coupled_kernel():
-    """Return the compiled coupled loop (compiled on first use, not at import), or None."""
+def _coupled_kernels():
     if not _coupled:
-        _coupled.append(_compile_coupled())
+        _coupled.append(_compile_coupled() or (None, None))
     return _coupled[0]
+
+
+def coupled_kernel():
+    """Return the compiled ``_coupled_loop`` (compiled on first use, not at import), or None."""
+    return _coupled_kernels()[0]
+
+
+def supplied_kernel():
+    """Return the compiled ``_supplied_call`` (compiled on first use, not at import), or None."""
+    return _coupled_kernels()[1]
 
 
 def available() -> bool:

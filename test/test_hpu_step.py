@@ -1,0 +1,170 @@
+"""What ``SuppliedThrusterModel.step`` accepts and refuses, on both paths.
+
+Expected values: the refusals the model documents (CommandError naming the thruster
+index, StateError naming shape or dtype, the state left as it was), and the same model
+stepped on another form of the same input (a copy, a contiguous array, a fresh model).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from thruster_sim.layout import load_layout
+from thruster_sim.physics import kernel
+from thruster_sim.physics.hpu import SuppliedThrusterModel, SupplyState
+from thruster_sim.physics.model import CommandError, StateError, ThrusterState
+from thruster_sim.physics.propeller_4q import FourQuadrantPropeller
+from thruster_sim.propeller_curves import load_propeller_curve
+
+needs_kernel = pytest.mark.skipif(not kernel.available(), reason='numba is not installed')
+BOTH_PATHS = [pytest.param(False, id='numpy'), pytest.param(True, id='compiled',
+                                                             marks=needs_kernel)]
+VOLTAGES = np.array([4.0, -3.0, 2.0, -1.0, 5.0, -5.0, 3.0, 1.0])
+
+
+@pytest.fixture(scope='module')
+def quantum():
+    return load_layout('quantum')
+
+
+def _model(layout, compiled, **kwargs):
+    return SuppliedThrusterModel([m.parameters for m in layout.thrusters], layout.hpu,
+                                 compiled=compiled, **kwargs)
+
+
+def _snapshot(model, state):
+    return (state.thrusters.as_array().copy(), state.supply_pressure_Pa.copy(),
+            state.pump_flow_m3_s.copy(), model.totals.copy())
+
+
+def _assert_unchanged(model, state, before):
+    for now, then in zip(_snapshot(model, state), before):
+        np.testing.assert_array_equal(now, then)
+
+
+@pytest.mark.parametrize('compiled', BOTH_PATHS)
+@pytest.mark.parametrize('bad', [math.nan, math.inf, -math.inf])
+def test_a_non_finite_voltage_is_refused_wherever_it_is(quantum, compiled, bad):
+    """The (N,) float64 array a controller passes, a list, and rows: every index named."""
+    model = _model(quantum, compiled)
+    state = model.initial_state()
+    model.step(state, VOLTAGES, substeps=30)
+    before = _snapshot(model, state)
+    for index in range(model.count):
+        voltages = VOLTAGES.copy()
+        voltages[index] = bad
+        for given in (voltages, list(voltages)):
+            with pytest.raises(CommandError, match=rf'voltage_V is not finite for thruster '
+                                                   rf'index\(es\) \[{index}\]'):
+                model.step(state, given, substeps=10)
+        rows = np.tile(VOLTAGES, (3, 1))
+        rows[2, index] = bad           # the last row: nothing of the first two is stepped
+        with pytest.raises(CommandError, match=rf'index\(es\) \[{index}\]'):
+            model.step(state, rows)
+    _assert_unchanged(model, state, before)
+
+
+@needs_kernel
+def test_the_compiled_call_itself_refuses_a_non_finite_voltage_before_any_step(quantum):
+    model = _model(quantum, True)
+    state = model.initial_state()
+    model.step(state, VOLTAGES, substeps=30)
+    t = state.thrusters
+    held = (t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
+            state.supply_pressure_Pa, state.pump_flow_m3_s)
+    before = _snapshot(model, state)
+    call = kernel.supplied_kernel()
+    for index in range(3 * model.count):
+        voltages = np.tile(VOLTAGES, 3)
+        voltages[index] = math.nan
+        assert call(*held, voltages, 1, 1e-3, model._data, model._call_index) is False
+    _assert_unchanged(model, state, before)
+    assert call(*held, np.tile(VOLTAGES, 3), 1, 1e-3, model._data, model._call_index) is True
+    assert not np.array_equal(t.as_array(), before[0])     # and a finite one steps
+
+
+@pytest.mark.parametrize('compiled', BOTH_PATHS)
+def test_bad_voltage_shapes_and_steps_are_refused(quantum, compiled):
+    model = _model(quantum, compiled)
+    state = model.initial_state()
+    before = _snapshot(model, state)
+    for given in (VOLTAGES[:7], np.ones((2, 7)), np.ones((2, 2, 8))):
+        with pytest.raises(CommandError, match='voltage_V must have shape'):
+            model.step(state, given)
+    with pytest.raises(CommandError, match='dt_s'):
+        model.step(state, VOLTAGES, dt_s=math.nan)
+    _assert_unchanged(model, state, before)
+
+
+def _states(model):
+    """Bad states, each with what the refusal names."""
+    good = model.initial_state()
+    t = good.thrusters
+    yield SupplyState(ThrusterState.at_rest(7), good.supply_pressure_Pa,
+                      good.pump_flow_m3_s), 'shape'
+    yield SupplyState(t, np.zeros(2), good.pump_flow_m3_s), 'shape'
+    yield SupplyState(ThrusterState(*(a.astype(np.float32) for a in (
+        t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s))),
+        good.supply_pressure_Pa, good.pump_flow_m3_s), 'float64'
+    yield SupplyState(t, good.supply_pressure_Pa, np.zeros(1, dtype=np.int64)), 'float64'
+
+
+@pytest.mark.parametrize('compiled', BOTH_PATHS)
+def test_a_bad_state_is_refused_even_after_good_steps(quantum, compiled):
+    """The model remembers the arrays it checked; others (and those changed) are checked."""
+    model = _model(quantum, compiled)
+    state = model.initial_state()
+    model.step(state, VOLTAGES, substeps=10)     # the good state, checked and remembered
+    for bad, named in _states(model):
+        with pytest.raises(StateError, match=named):
+            model.step(bad, VOLTAGES, substeps=10)
+    # the remembered arrays, swapped in the state for one of another dtype
+    saved = state.thrusters.shaft_speed_rad_s
+    state.thrusters.shaft_speed_rad_s = saved.astype(np.float32)
+    with pytest.raises(StateError, match='float64'):
+        model.step(state, VOLTAGES, substeps=10)
+    state.thrusters.shaft_speed_rad_s = saved
+    model.step(state, VOLTAGES, substeps=10)
+    # and one of them reshaped in place (the same object)
+    saved.shape = (2, 4)
+    with pytest.raises(StateError, match='shape'):
+        model.step(state, VOLTAGES, substeps=10)
+    saved.shape = (8,)
+    model.step(state, VOLTAGES, substeps=10)
+
+
+@pytest.mark.parametrize('compiled', BOTH_PATHS)
+def test_strided_states_and_voltages_step_as_contiguous_ones(quantum, compiled):
+    model_a, model_b = _model(quantum, compiled), _model(quantum, compiled)
+    a = model_a.initial_state()
+    block = np.zeros((3, 16))                    # every other column: strided views
+    thrusters = ThrusterState(block[0, ::2], block[1, ::2], block[2, ::2])
+    b = SupplyState(thrusters, a.supply_pressure_Pa.copy(), a.pump_flow_m3_s.copy())
+    wide = np.zeros(16)
+    for k in range(40):
+        voltages = VOLTAGES * math.cos(0.1 * k)
+        wide[::2] = voltages
+        model_a.step(a, voltages, substeps=5)
+        model_b.step(b, wide[::2], substeps=5)
+    np.testing.assert_array_equal(a.thrusters.as_array(), b.thrusters.as_array())
+    np.testing.assert_array_equal(a.supply_pressure_Pa, b.supply_pressure_Pa)
+    np.testing.assert_array_equal(block[:, 1::2], 0.0)          # nothing written between
+    assert (np.abs(a.thrusters.shaft_speed_rad_s) > 1.0).all()
+
+
+@pytest.mark.parametrize('compiled', BOTH_PATHS)
+def test_without_an_advance_speed_the_step_holds_zero_after_one_with_it(quantum, compiled):
+    """V_A is held for one call only: the next call without it steps at V_A = 0."""
+    params = [m.parameters for m in quantum.thrusters]
+    propeller = FourQuadrantPropeller.from_parameters(params, 'four_quadrant',
+                                                      load_propeller_curve())
+    model, fresh = (_model(quantum, compiled, propeller=propeller) for _ in range(2))
+    state = model.initial_state()
+    model.step(state, VOLTAGES, substeps=300)
+    model.step(state, VOLTAGES, substeps=50, inflow_speed_m_s=np.full(8, 1.5))
+    other = state.copy()
+    model.step(state, VOLTAGES, substeps=50)
+    fresh.step(other, VOLTAGES, substeps=50, inflow_speed_m_s=np.zeros(8))
+    np.testing.assert_array_equal(state.thrusters.as_array(), other.thrusters.as_array())
+    np.testing.assert_array_equal(state.supply_pressure_Pa, other.supply_pressure_Pa)
