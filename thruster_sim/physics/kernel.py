@@ -222,6 +222,17 @@ HPU_CONTROLS = (
 TOTALS = ('pump', 'thrusters', 'other', 'leak', 'relief', 'makeup')
 
 
+# Rows of ``_coupled_steps``' thruster array (COEFFICIENTS, THRUSTER_SUPPLY_COEFFICIENTS,
+# THRUSTER_CONTROLS, the decay, scratch rows, V_A), named for the loop.
+(_U_MAX, _AMP_GAIN, _CURRENT_MAX, _VALVE_GAIN, _SPOOL_MAX, _G_KQ, _G_KC, _G_QMAX, _G_DM,
+ _G_CIC, _P_MAX, _A_P, _A_B, _A_Q) = range(14)
+_INV_S, _RATIO = 14, 15
+_GAIN_F, _STUCK, _STUCK_X, _LEAK_F, _EFF, _OFF = range(16, 22)
+_DECAY = 22
+_TARGET, _SG, _K1P, _K1W, _CIC, _AP, _KQ, _KC = 23, 24, 25, 26, 28, 29, 30, 31
+_INFLOW = 32
+
+
 def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h, table,
                    four_quadrant):  # pragma: no cover - compiled
     """Advance thrusters and their HPUs together in place, group by group (hpu.py, eqs. 1-6).
@@ -236,44 +247,37 @@ def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index,
     K_Q(J)/K_Q(0) at each stage's shaft speed; without, by nothing (the constant
     coefficients).
     """
+    # Rows are indexed in place, without views: numba counts references to every view it
+    # makes, an atomic operation each, which would cost more than a fleet of eight's step.
     groups = ps_arr.shape[0]
-    offsets, order = index[:groups + 1], index[groups + 1:]
-    coef = tarr
-    supply, controls, decay, scratch = tarr[14:16], tarr[16:22], tarr[22], tarr[23:32]
-    inflow = tarr[32]
-    hcoef, hctl, totals = harr[0:7], harr[7:12], harr[12:18]
-    u_max, amp_gain, current_max = coef[0], coef[1], coef[2]
-    valve_gain, spool_max = coef[3], coef[4]
-    g_kq, g_kc, g_qmax, g_dm, g_cic = coef[5], coef[6], coef[7], coef[8], coef[9]
-    a_p, a_b, a_q = coef[11], coef[12], coef[13]
-    inv_s, ratio = supply[0], supply[1]
-    gain_f, stuck, stuck_x, leak_f, eff, off = (controls[0], controls[1], controls[2],
-                                                controls[3], controls[4], controls[5])
-    target, sg, k1p, k1w = scratch[0], scratch[1], scratch[2], scratch[3]
-    cic, ap, kq, kc = scratch[5], scratch[6], scratch[7], scratch[8]
     half_h = 0.5 * h
-    for g in range(offsets.shape[0] - 1):
-        start, end = offsets[g], offsets[g + 1]
+    for g in range(groups):
+        start, end = index[g], index[g + 1]
         ps, qc = ps_arr[g], qc_arr[g]
-        cl, rated, qp_max = hcoef[0, g], hcoef[1, g], hcoef[2, g]
-        band, tau_c, p_relief, k_relief = hcoef[3, g], hcoef[4, g], hcoef[5, g], hcoef[6, g]
-        p_set, cap, leak, demand = hctl[0, g], hctl[1, g], hctl[2, g], hctl[3, g]
-        ideal = hctl[4, g] != 0.0
+        # HPU_COEFFICIENTS, then HPU_CONTROLS
+        cl, rated, qp_max = harr[0, g], harr[1, g], harr[2, g]
+        band, tau_c, p_relief, k_relief = harr[3, g], harr[4, g], harr[5, g], harr[6, g]
+        p_set, cap, leak, demand = harr[7, g], harr[8, g], harr[9, g], harr[10, g]
+        ideal = harr[11, g] != 0.0
         v_pump = v_thr = v_other = v_leak = v_relief = v_makeup = 0.0
         for j in range(start, end):
             # the coefficients with the faults in force, once per call
-            i = order[j]
-            cic[i] = g_cic[i] + (leak_f[i] - 1.0) * (g_kc[i] + g_cic[i])
-            ap[i] = eff[i] * a_p[i]
-            kq[i] = g_kq[i] * ratio[i]
-            kc[i] = g_kc[i] / ratio[i]
+            i = index[groups + 1 + j]
+            g_kc, g_cic, ratio = tarr[_G_KC, i], tarr[_G_CIC, i], tarr[_RATIO, i]
+            tarr[_CIC, i] = g_cic + (tarr[_LEAK_F, i] - 1.0) * (g_kc + g_cic)
+            tarr[_AP, i] = tarr[_EFF, i] * tarr[_A_P, i]
+            tarr[_KQ, i] = tarr[_G_KQ, i] * ratio
+            tarr[_KC, i] = g_kc / ratio
         for row in range(voltages.shape[0]):
             for j in range(start, end):
-                i = order[j]
-                u = min(max(voltages[row, i], -u_max[i]), u_max[i])
-                current = min(max(amp_gain[i] * u, -current_max[i]), current_max[i])
-                t = min(max(valve_gain[i] * gain_f[i] * current, -spool_max[i]), spool_max[i])
-                target[i] = 0.0 if off[i] != 0.0 else t
+                i = index[groups + 1 + j]
+                u_max, current_max = tarr[_U_MAX, i], tarr[_CURRENT_MAX, i]
+                spool_max = tarr[_SPOOL_MAX, i]
+                u = min(max(voltages[row, i], -u_max), u_max)
+                current = min(max(tarr[_AMP_GAIN, i] * u, -current_max), current_max)
+                t = min(max(tarr[_VALVE_GAIN, i] * tarr[_GAIN_F, i] * current, -spool_max),
+                        spool_max)
+                tarr[_TARGET, i] = 0.0 if tarr[_OFF, i] != 0.0 else t
             for _ in range(repeat):
                 # stage 1 at the supply of the step's start; the orifice scaling of eq. (2)
                 # is r = sqrt(p_s / p_rated) on K_q and 1 / r on K_c
@@ -281,22 +285,24 @@ def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index,
                 ri = 1.0 / r if r > 0.0 else 0.0
                 draw1 = 0.0
                 for j in range(start, end):
-                    i = order[j]
+                    i = index[groups + 1 + j]
                     xi, pi, wi = x[i], p[i], w[i]
-                    if stuck[i] != 0.0:
-                        xn = stuck_x[i]
+                    if tarr[_STUCK, i] != 0.0:
+                        xn = tarr[_STUCK_X, i]
                     else:
-                        xn = (xi - target[i]) * decay[i] + target[i]
+                        target = tarr[_TARGET, i]
+                        xn = (xi - target) * tarr[_DECAY, i] + target
                     s = xi + xn
                     sgi = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
-                    load = abs(wi) * a_q[i]
+                    load = abs(wi) * tarr[_A_Q, i]
                     if four_quadrant:
-                        load = load * _quadrant_scale(wi, inflow[i], table, i)
-                    q, k1p[i], k1w[i] = _heun_stage(kq[i] * xi * r, kc[i] * pi * ri, pi, wi,
-                                                    ps, g_qmax[i], g_dm[i], cic[i], ap[i],
-                                                    a_b[i], load, True)
-                    draw1 += sgi * q * inv_s[i]
-                    x[i], sg[i] = xn, sgi
+                        load = load * _quadrant_scale(wi, tarr[_INFLOW, i], table, i)
+                    q, k1p, k1w = _heun_stage(tarr[_KQ, i] * xi * r, tarr[_KC, i] * pi * ri, pi,
+                                              wi, ps, tarr[_G_QMAX, i], tarr[_G_DM, i],
+                                              tarr[_CIC, i], tarr[_AP, i], tarr[_A_B, i], load,
+                                              True)
+                    draw1 += sgi * q * tarr[_INV_S, i]
+                    x[i], tarr[_SG, i], tarr[_K1P, i], tarr[_K1W, i] = xn, sgi, k1p, k1w
                 # the HPU at the step's start
                 if ideal:
                     ps1, qc1, rp1, rq1 = ps, qc, 0.0, 0.0
@@ -314,25 +320,28 @@ def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index,
                 ri = 1.0 / r if r > 0.0 else 0.0
                 draw2 = returned = 0.0
                 for j in range(start, end):
-                    i = order[j]
+                    i = index[groups + 1 + j]
                     p0, w0, xn = p[i], w[i], x[i]
-                    p1 = min(max(p0 + h * k1p[i], -ps1), ps1)
-                    w1 = w0 + h * k1w[i]
-                    load = abs(w1) * a_q[i]
+                    k1p, k1w, sgi = tarr[_K1P, i], tarr[_K1W, i], tarr[_SG, i]
+                    inv_s = tarr[_INV_S, i]
+                    p1 = min(max(p0 + h * k1p, -ps1), ps1)
+                    w1 = w0 + h * k1w
+                    load = abs(w1) * tarr[_A_Q, i]
                     if four_quadrant:
-                        load = load * _quadrant_scale(w1, inflow[i], table, i)
-                    q, k2p, k2w = _heun_stage(kq[i] * xn * r, kc[i] * p1 * ri, p1, w1, ps1,
-                                              g_qmax[i], g_dm[i], cic[i], ap[i], a_b[i], load,
+                        load = load * _quadrant_scale(w1, tarr[_INFLOW, i], table, i)
+                    q, k2p, k2w = _heun_stage(tarr[_KQ, i] * xn * r, tarr[_KC, i] * p1 * ri, p1,
+                                              w1, ps1, tarr[_G_QMAX, i], tarr[_G_DM, i],
+                                              tarr[_CIC, i], tarr[_AP, i], tarr[_A_B, i], load,
                                               True)
-                    draw2 += sg[i] * q * inv_s[i]
+                    draw2 += sgi * q * inv_s
                     # the load pressure within the supply predicted for the step's end;
                     # what the clamp takes off a motor circuit goes back through the valve
                     # to the supply line (added to p_s below)
-                    pu = p0 + (k1p[i] + k2p) * half_h
+                    pu = p0 + (k1p + k2p) * half_h
                     pn = min(max(pu, -ps1), ps1)
-                    returned += sg[i] * (pu - pn) * inv_s[i]
+                    returned += sgi * (pu - pn) * inv_s
                     p[i] = pn
-                    w[i] = w0 + (k1w[i] + k2w) * half_h
+                    w[i] = w0 + (k1w + k2w) * half_h
                 # the HPU corrector
                 if ideal:
                     ps_new, qc_new = ps, qc
@@ -359,12 +368,13 @@ def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index,
                     v_makeup += makeup
                 ps, qc = ps_new, qc_new
         ps_arr[g], qc_arr[g] = ps, qc
-        totals[0, g] += v_pump
-        totals[1, g] += v_thr
-        totals[2, g] += v_other
-        totals[3, g] += v_leak
-        totals[4, g] += v_relief
-        totals[5, g] += v_makeup
+        # TOTALS
+        harr[12, g] += v_pump
+        harr[13, g] += v_thr
+        harr[14, g] += v_other
+        harr[15, g] += v_leak
+        harr[16, g] += v_relief
+        harr[17, g] += v_makeup
 
 
 def _coupled_loop(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h,
