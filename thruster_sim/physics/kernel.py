@@ -13,10 +13,11 @@ Equations as in ``model.py``: amplifier and spool clamps (eqs. 10, 11, 1), the
 exact valve lag, Heun's method on eqs. (2)-(6) with the flow limit and the
 supply-pressure clamp (solving steps 6 and 9) at every stage.
 
-``coupled_kernel`` is the same for thrusters fed by hydraulic power units (``hpu.py``,
+``_coupled_steps`` is the same for thrusters fed by hydraulic power units (``hpu.py``,
 docs/HPU.md): HPU by HPU, step by step, its thrusters and its supply line in the same Heun
 stages, K_Q scaled by the four-quadrant factor at each thruster's advance speed;
-``SuppliedThrusterModel`` keeps the numpy reference of it.
+``SuppliedThrusterModel`` calls it through ``supplied_kernel`` and keeps the numpy
+reference of it.  Every loop takes one Heun stage of a thruster from ``_heun_stage``.
 """
 
 from __future__ import annotations
