@@ -324,8 +324,13 @@ def test_each_fault_settles_where_the_steady_solver_says(quantum, where, index, 
         model.set_hpu_fault(index, kind, value)
         reference = reference_supplied_steady(params, quantum.hpu, VOLTAGES,
                                               hpu_fault={kind: value})
-    _run(model, VOLTAGES, 6.0 if kind == 'total_loss' else 3.0, state)
+    settle_s = 6.0 if kind == 'total_loss' else 3.0
+    _run(model, VOLTAGES, settle_s, state)
     thr, hpu = model.outputs(state, VOLTAGES)
+    # the healthy fleet simulated as long, for the simulated effect of the fault
+    healthy_model = SuppliedThrusterModel(params, quantum.hpu)
+    healthy_sim = healthy_model.outputs(_run(healthy_model, VOLTAGES, 0.5 + settle_s),
+                                        VOLTAGES)[0]
     steady, (sthr, shpu) = supplied_steady_state(model, VOLTAGES)
     # the solver against the independent root-find
     assert shpu.supply_pressure_Pa[0] == pytest.approx(reference['supply_Pa'], rel=1e-6,
@@ -340,6 +345,13 @@ def test_each_fault_settles_where_the_steady_solver_says(quantum, where, index, 
     # and the fault does something
     changed = np.abs(sthr.thrust_N - healthy.thrust_N) > 0.05 * np.abs(healthy.thrust_N) + 10
     assert changed.any()
+    # the effect itself (faulted - healthy) within 2 % of what the solver predicts, on the
+    # thrusters the fault changes
+    delta_sim = thr.thrust_N - healthy_sim.thrust_N
+    delta_solver = sthr.thrust_N - healthy.thrust_N
+    assert np.all(np.abs(delta_sim - delta_solver)[changed]
+                  <= 0.02 * np.abs(delta_solver)[changed]), (
+        delta_sim[changed], delta_solver[changed])
 
 
 def test_faults_clear_back_to_the_healthy_steady_state(quantum):
