@@ -4,7 +4,8 @@ Expectations come from the settings themselves: a 100 Hz publish rate is one /cl
 and one body wrench per 10 ms of simulated time; a telemetry rate of 10 Hz is one
 hydraulics row per 100 ms; a real-time factor k is k simulated seconds per wall
 second (measured from /clock's stamps against the middleware's receive times, loosely:
-the machine is shared); lock-step is judged by two runs giving identical outputs.
+the machine is shared); lock-step is judged by two runs giving identical outputs, with a controller in the
+test's process and with the shipped ``controller`` in its own.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import threading
 
 import pytest
 from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
@@ -151,6 +153,83 @@ def test_lockstep_is_deterministic_and_closes_the_loop(ros, tmp_path):
     assert rows_a == rows_b and len(rows_a) == 200
     # The requests reached the thrusters: surge follows the asked sine.
     assert max(abs(b[1]) for b in body_a) > 1000.0
+
+
+def _odom_values(message) -> tuple:
+    pose, twist = message.pose.pose, message.twist.twist
+    return (message.header.frame_id, message.child_frame_id,
+            pose.position.x, pose.position.y, pose.position.z, pose.orientation.x,
+            pose.orientation.y, pose.orientation.z, pose.orientation.w,
+            twist.linear.x, twist.linear.y, twist.linear.z,
+            twist.angular.x, twist.angular.y, twist.angular.z)
+
+
+def _wrench_values(message) -> tuple:
+    f, t = message.wrench.force, message.wrench.torque
+    return (message.header.frame_id, f.x, f.y, f.z, t.x, t.y, t.z)
+
+
+def _one_per_stamp(messages, values) -> dict:
+    """stamp -> values; a stamp offered more than once (before the controller's first
+    answer) must carry the same values every time."""
+    by_stamp = {}
+    for message in messages:
+        stamp, value = stamp_s(message), values(message)
+        assert by_stamp.setdefault(stamp, value) == value, (stamp, by_stamp[stamp], value)
+    return by_stamp
+
+
+def _vehicle_run(probe, tmp_path, until_s):
+    """The fleet with the vehicle and the shipped controller (its own process, sim time)."""
+    probe.listen(Odometry, 'odom')
+    probe.listen(WrenchStamped, 'body_wrench')
+    probe.listen(Clock, '/clock')
+    fleet = Process('fleet', '-p', 'clock:=true', '-p', 'real_time_factor:=0',
+                    '-p', 'vehicle:=true', '-p', 'allocator:=true', '-p', 'record:=false',
+                    '-p', 'thruster_telemetry_rate_hz:=10', log_dir=tmp_path)
+    controller = None
+    try:
+        # /clock at 0 reached the probe: the fleet has matched its subscriptions.
+        probe.wait_for('/clock', 1, timeout=60)
+        controller = Process('controller', '-p', 'use_sim_time:=true', '-p', 'setpoint_x_m:=3.0',
+                             '-p', 'setpoint_z_m:=-2.0', '-p', 'setpoint_yaw_deg:=45.0',
+                             log_dir=tmp_path)
+        odom = probe.window('odom', 0.0, until_s, timeout=120)
+        body = probe.window('body_wrench', 0.0, until_s, timeout=60)
+    finally:
+        if controller is not None:
+            assert controller.stop(signal.SIGINT) == 0, controller.output()
+        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
+    return (_one_per_stamp(odom, _odom_values), _one_per_stamp(body, _wrench_values),
+            fleet.output())
+
+
+def test_lockstep_with_the_vehicle_and_the_controller_process_is_deterministic(ros, tmp_path):
+    from rosutil import Probe
+    until_s = 3.0
+    runs = []
+    for run in range(2):
+        probe = Probe(f'test_vehicle_lockstep_{run}')
+        try:
+            odom, body, output = _vehicle_run(probe, tmp_path, until_s)
+        finally:
+            probe.close()
+        assert 'within' not in output, output       # no lock-step wait timed out
+        # every period of simulated time, none lost (100 Hz)
+        for stamps in (sorted(odom), sorted(body)):
+            assert len(stamps) >= round(until_s / PERIOD_S), stamps[:3]
+            assert all(abs(b - a - PERIOD_S) < 1e-9 for a, b in zip(stamps, stamps[1:])), stamps
+        runs.append((odom, body))
+    (odom_a, body_a), (odom_b, body_b) = runs
+    # the fleet's side bit for bit, stamp by stamp
+    assert sorted(odom_a) == sorted(odom_b) and sorted(body_a) == sorted(body_b)
+    assert [t for t in sorted(odom_a) if odom_a[t] != odom_b[t]] == []
+    assert [t for t in sorted(body_a) if body_a[t] != body_b[t]] == []
+    # the loop is closed: the controller's requests moved the vehicle towards the setpoint
+    # (3 m ahead, 2 m down, 45 degrees) through the thrusters
+    last = odom_a[max(odom_a)]
+    assert last[2] > 0.05 and last[4] < -0.05, last
+    assert max(abs(values[1]) for values in body_a.values()) > 1000.0
 
 
 @pytest.mark.parametrize('args, words', [
