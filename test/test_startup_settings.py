@@ -139,3 +139,17 @@ def test_help_lists_each_executables_own_settings():
         assert f'\n  {setting} ' in fleet, setting
     assert '\n  thruster_type ' not in fleet
     assert '\n  layout ' in help_of('allocator') and '\n  record ' in help_of('supervisor')
+    assert 'parameters of thruster_manoeuvre:\n  layout ' in help_of('manoeuvre')
+
+
+@pytest.mark.parametrize('args, words', [
+    (['-p', 'bogus:=1'], ['thruster_manoeuvre', "no setting 'bogus'", 'layout']),
+    (['-p', 'thruster_manoeuvre:layout:=no_such_vehicle'],
+     ['thruster_manoeuvre', "layout = 'no_such_vehicle'", 'no_such_vehicle.yaml']),
+    (['-p', 'layout:=7'], ['thruster_manoeuvre', 'layout = 7', 'a string']),
+])
+def test_manoeuvre_refuses_a_bad_setting_at_once(ros, args, words):
+    # No fleet runs: a manoeuvre that took the setting would wait 30 s for body_wrench.
+    line = the_error_line(run('manoeuvre', *args, timeout=25))
+    for word in words:
+        assert word in line, line

@@ -8,7 +8,8 @@ from it and checks every value with ``validate``; the executables' ``--help``,
 README's parameter tables and ``config/fleet_params.yaml`` are generated from it.
 
 Nodes: ``thruster`` (``thruster_<name>`` in the fleet, ``thruster`` on its own),
-``supervisor`` (``thruster_supervisor``), ``allocator`` (``thrust_allocator``).
+``supervisor`` (``thruster_supervisor``), ``allocator`` (``thrust_allocator``),
+``controller`` (``pose_controller``), ``manoeuvre`` (``thruster_manoeuvre``).
 A setting's ``nodes`` entry ``kind`` means that node in every executable,
 ``kind@exe`` only in executable ``exe`` (e.g. the physics rates are the
 supervisor's in ``fleet`` and the thruster's own in ``thruster``).
@@ -31,11 +32,13 @@ FLOAT, INT, BOOL, STRING, STRING_ARRAY = 'float', 'int', 'bool', 'string', 'stri
 #: The node kinds each executable runs.
 EXECUTABLE_NODES = {'fleet': ('supervisor', 'thruster', 'allocator'),
                     'thruster': ('thruster',), 'supervisor': ('supervisor',),
-                    'allocator': ('allocator',), 'controller': ('controller',)}
+                    'allocator': ('allocator',), 'controller': ('controller',),
+                    'manoeuvre': ('manoeuvre',)}
 
 #: Node names (``{name}``: the thruster's name in the layout).
 NODE_NAMES = {'thruster': 'thruster_{name}', 'supervisor': 'thruster_supervisor',
-              'allocator': 'thrust_allocator', 'controller': 'pose_controller'}
+              'allocator': 'thrust_allocator', 'controller': 'pose_controller',
+              'manoeuvre': 'thruster_manoeuvre'}
 
 
 class SettingError(ValueError):
@@ -376,6 +379,10 @@ SETTINGS: tuple[Setting, ...] = (
             ('controller',), unit='N', minimum=1.0, maximum=1e6, read_only=True),
     Setting('max_torque_Nm', FLOAT, 6000.0, 'Largest moment the controller asks per axis.',
             ('controller',), unit='N m', minimum=1.0, maximum=1e6, read_only=True),
+    # the scripted manoeuvre (thruster_sim/ros/manoeuvre.py); it runs on wall time
+    Setting('layout', STRING, 'quantum', 'Vehicle layout the fleet runs (a name in config/ or '
+            'a YAML path): the thrusters it commands and the B T it prints as asked.',
+            ('manoeuvre',), read_only=True),
     # every node
     Setting('use_sim_time', BOOL, False, 'true: the node clock follows /clock (set it on '
             'every node of the fleet).', ('thruster', 'supervisor', 'allocator', 'controller'),
@@ -449,7 +456,9 @@ def readme_tables() -> str:
                           ('supervisor', 'Supervisor (`thruster_supervisor`)'),
                           ('allocator', 'Allocator (`thrust_allocator`)'),
                           ('controller', 'Example controller (`pose_controller`, executable '
-                                         '`controller`)')):
+                                         '`controller`)'),
+                          ('manoeuvre', 'Scripted manoeuvre (`thruster_manoeuvre`, executable '
+                                        '`manoeuvre`)')):
         rows = [f'{heading}:', '', '| parameter | default | range | unit | run time | node in | '
                 'meaning |', '|---|---|---|---|---|---|---|']
         for setting in SETTINGS:

@@ -8,7 +8,6 @@ It commands every thruster of the layout on ``thrusters/<name>/cmd_thrust`` at
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 
@@ -18,12 +17,12 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Float64
 
+from .. import settings
 from ..layout import LayoutError, load_layout
-from .parameters import declare
-from .shutdown import StopSignals
+from .parameters import NodeSettings, StartupError, check_arguments
+from .shutdown import RCLError, StopSignals
 
 #: (phase, seconds, thrust per thruster name in N); names not listed get 0 N.
 QUANTUM_SCRIPT = (
@@ -39,10 +38,15 @@ class ManoeuvreNode(Node):
     """Publishes the script's commands and records body_wrench."""
 
     def __init__(self) -> None:
-        super().__init__('thruster_manoeuvre')
-        layout_name = declare(self, 'layout', 'quantum', 'Vehicle layout the fleet runs.',
-                              read_only=True)
-        self.layout = load_layout(layout_name)
+        """Create the node; StartupError (one line) for a setting it cannot start with."""
+        super().__init__(settings.NODE_NAMES['manoeuvre'])
+        self.settings = NodeSettings(self, 'manoeuvre', 'manoeuvre')
+        layout = self.settings.declare()['layout']
+        try:
+            self.layout = load_layout(layout)
+        except LayoutError as error:
+            raise self.settings.fail(f'layout = {layout!r}: {" ".join(str(error).split())}') \
+                from None
         self.publishers_by_name = {
             name: self.create_publisher(Float64, f'thrusters/{name}/cmd_thrust', 10)
             for name in self.layout.names}
@@ -66,14 +70,20 @@ def _format(wrench) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``manoeuvre`` executable."""
+    from .executables import _parse
     argv = list(sys.argv if argv is None else argv)
-    argparse.ArgumentParser(
-        prog='manoeuvre', usage='ros2 run thruster_sim manoeuvre [-h] [--ros-args ...]',
-        description='Drive a running fleet (ros2 run thruster_sim fleet) through surge, yaw, '
-                    'heave and sway and print the body wrench asked for and delivered.',
-        epilog='parameters: layout (default quantum)').parse_args(remove_ros_args(argv)[1:])
+    _parse('manoeuvre', 'Drive a running fleet (ros2 run thruster_sim fleet) through surge, '
+           'yaw, heave and sway and print the body wrench asked for and delivered.',
+           settings.help_text('manoeuvre'), argv)
     signals = StopSignals().install()     # SIGINT, SIGTERM: stop at the next spin, exit 0
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as error:
+        # rcl's message spans several lines
+        rclpy.logging.get_logger('manoeuvre').error(
+            f'invalid --ros-args: {" ".join(str(error).split())}')
+        signals.finish(program=True)
+        return 2
     executor = SingleThreadedExecutor()
     node = None
 
@@ -84,9 +94,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         try:
             node = ManoeuvreNode()
-        except LayoutError as error:
-            node_logger = rclpy.logging.get_logger('manoeuvre')
-            node_logger.error(str(error))
+            # a -p or params-file entry the node would ignore silently stops it too
+            check_arguments([node], argv, whole_fleet=False)
+        except StartupError as error:
+            text = str(error).strip()
+            rclpy.logging.get_logger('manoeuvre').error(
+                text.splitlines()[0] if text else type(error).__name__)
             return 2
         executor.add_node(node)
         log = node.get_logger()
