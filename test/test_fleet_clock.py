@@ -4,8 +4,9 @@ Expectations come from the settings themselves: a 100 Hz publish rate is one /cl
 and one body wrench per 10 ms of simulated time; a telemetry rate of 10 Hz is one
 hydraulics row per 100 ms; a real-time factor k is k simulated seconds per wall
 second (measured from /clock's stamps against the middleware's receive times, loosely:
-the machine is shared); lock-step is judged by two runs giving identical outputs, with a controller in the
-test's process and with the shipped ``controller`` in its own.
+the machine is shared); lock-step is judged by two runs giving identical outputs, with
+a controller in the test's process and with the shipped ``controller`` in its own (there
+compared in the fleet's bags: what it published, none lost to a slow probe).
 """
 
 from __future__ import annotations
@@ -17,15 +18,18 @@ import threading
 
 import pytest
 from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from installed import executable
 from rosutil import Process, stamp_s, wait_until
+from test_recording import only_bag
 
 PERIOD_S = 0.01
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 def _on_grid(stamps, step_s):
@@ -155,81 +159,85 @@ def test_lockstep_is_deterministic_and_closes_the_loop(ros, tmp_path):
     assert max(abs(b[1]) for b in body_a) > 1000.0
 
 
-def _odom_values(message) -> tuple:
-    pose, twist = message.pose.pose, message.twist.twist
-    return (message.header.frame_id, message.child_frame_id,
-            pose.position.x, pose.position.y, pose.position.z, pose.orientation.x,
-            pose.orientation.y, pose.orientation.z, pose.orientation.w,
-            twist.linear.x, twist.linear.y, twist.linear.z,
-            twist.angular.x, twist.angular.y, twist.angular.z)
+def _recorded_outputs(bag, topics, until_s) -> dict:
+    """{topic: {stamp ns: every field of the message, as CDR}} of a bag, stamped up to
+    ``until_s``; a stamp offered more than once (before the controller's first answer)
+    must be the same every time.
 
-
-def _wrench_values(message) -> tuple:
-    f, t = message.wrench.force, message.wrench.torque
-    return (message.header.frame_id, f.x, f.y, f.z, t.x, t.y, t.z)
-
-
-def _one_per_stamp(messages, values) -> dict:
-    """stamp -> values; a stamp offered more than once (before the controller's first
-    answer) must carry the same values every time."""
-    by_stamp = {}
-    for message in messages:
-        stamp, value = stamp_s(message), values(message)
-        assert by_stamp.setdefault(stamp, value) == value, (stamp, by_stamp[stamp], value)
-    return by_stamp
+    Re-serialized by rosbags, whose CDR alignment padding is zero: the fleet's own bytes
+    carry whatever was in memory in the padding (3 bytes of each odom), no field of it.
+    """
+    found = {topic: {} for topic in topics}
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        connections = [c for c in reader.connections if c.topic in found]
+        for connection, _, raw in reader.messages(connections=connections):
+            message = reader.deserialize(raw, connection.msgtype)
+            stamp_ns = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+            if stamp_ns <= until_s * 1e9:
+                fields = TYPESTORE.serialize_cdr(message, connection.msgtype)
+                by_stamp = found[connection.topic]
+                assert by_stamp.setdefault(stamp_ns, fields) == fields, (
+                    connection.topic, stamp_ns)
+    return found
 
 
 def _vehicle_run(probe, tmp_path, until_s):
-    """The fleet with the vehicle and the shipped controller (its own process, sim time)."""
-    probe.listen(Odometry, 'odom')
-    probe.listen(WrenchStamped, 'body_wrench')
+    """The fleet with the vehicle and the shipped controller (its own process, sim time);
+    the bag of the run."""
+    bags = tmp_path / f'bags_{probe.get_name()}'
     probe.listen(Clock, '/clock')
     fleet = Process('fleet', '-p', 'clock:=true', '-p', 'real_time_factor:=0',
-                    '-p', 'vehicle:=true', '-p', 'allocator:=true', '-p', 'record:=false',
-                    '-p', 'thruster_telemetry_rate_hz:=10', log_dir=tmp_path)
+                    '-p', 'vehicle:=true', '-p', 'allocator:=true',
+                    '-p', f'record_directory:={bags}', '-p', 'thruster_telemetry_rate_hz:=10',
+                    log_dir=tmp_path)
     controller = None
     try:
-        # /clock at 0 reached the probe: the fleet has matched its subscriptions.
+        # /clock at 0 reached the probe: the fleet is on the graph (as test_closed_loop).
         probe.wait_for('/clock', 1, timeout=60)
         controller = Process('controller', '-p', 'use_sim_time:=true', '-p', 'setpoint_x_m:=3.0',
                              '-p', 'setpoint_z_m:=-2.0', '-p', 'setpoint_yaw_deg:=45.0',
                              log_dir=tmp_path)
-        odom = probe.window('odom', 0.0, until_s, timeout=120)
-        body = probe.window('body_wrench', 0.0, until_s, timeout=60)
+        probe.wait_for_stamp('/clock', until_s + 0.1, timeout=120)
     finally:
         if controller is not None:
             assert controller.stop(signal.SIGINT) == 0, controller.output()
         assert fleet.stop(signal.SIGINT) == 0, fleet.output()
-    return (_one_per_stamp(odom, _odom_values), _one_per_stamp(body, _wrench_values),
-            fleet.output())
+    return only_bag(bags), fleet.output()
 
 
 def test_lockstep_with_the_vehicle_and_the_controller_process_is_deterministic(ros, tmp_path):
+    """The fleet's recorded odom and body_wrench of two runs, stamp by stamp: every field
+    the same bits, with the shipped controller in its own process."""
     from rosutil import Probe
-    until_s = 3.0
+    until_s, topics = 3.0, ('/odom', '/body_wrench')
     runs = []
     for run in range(2):
         probe = Probe(f'test_vehicle_lockstep_{run}')
         try:
-            odom, body, output = _vehicle_run(probe, tmp_path, until_s)
+            bag, output = _vehicle_run(probe, tmp_path, until_s)
         finally:
             probe.close()
         assert 'within' not in output, output       # no lock-step wait timed out
-        # every period of simulated time, none lost (100 Hz)
-        for stamps in (sorted(odom), sorted(body)):
-            assert len(stamps) >= round(until_s / PERIOD_S), stamps[:3]
-            assert all(abs(b - a - PERIOD_S) < 1e-9 for a, b in zip(stamps, stamps[1:])), stamps
-        runs.append((odom, body))
-    (odom_a, body_a), (odom_b, body_b) = runs
-    # the fleet's side bit for bit, stamp by stamp
-    assert sorted(odom_a) == sorted(odom_b) and sorted(body_a) == sorted(body_b)
-    assert [t for t in sorted(odom_a) if odom_a[t] != odom_b[t]] == []
-    assert [t for t in sorted(body_a) if body_a[t] != body_b[t]] == []
+        recorded = _recorded_outputs(bag, topics, until_s)
+        for topic, by_stamp in recorded.items():
+            # every period of simulated time (100 Hz) up to until_s, none lost
+            stamps = sorted(by_stamp)
+            assert len(stamps) >= round(until_s / PERIOD_S), (topic, len(stamps))
+            assert all(b - a == round(PERIOD_S * 1e9) for a, b in zip(stamps, stamps[1:])), (
+                topic, stamps)
+        runs.append(recorded)
+    first, second = runs
+    for topic in topics:
+        assert sorted(first[topic]) == sorted(second[topic]), topic
+        differ = [t for t in sorted(first[topic]) if first[topic][t] != second[topic][t]]
+        assert differ == [], (topic, len(differ), differ[:5])
     # the loop is closed: the controller's requests moved the vehicle towards the setpoint
     # (3 m ahead, 2 m down, 45 degrees) through the thrusters
-    last = odom_a[max(odom_a)]
-    assert last[2] > 0.05 and last[4] < -0.05, last
-    assert max(abs(values[1]) for values in body_a.values()) > 1000.0
+    last = TYPESTORE.deserialize_cdr(first['/odom'][max(first['/odom'])], 'nav_msgs/msg/Odometry')
+    assert last.pose.pose.position.x > 0.05 and last.pose.pose.position.z < -0.05, last.pose
+    surge = [TYPESTORE.deserialize_cdr(raw, 'geometry_msgs/msg/WrenchStamped').wrench.force.x
+             for raw in first['/body_wrench'].values()]
+    assert max(abs(f) for f in surge) > 1000.0
 
 
 @pytest.mark.parametrize('args, words', [
