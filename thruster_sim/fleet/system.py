@@ -32,7 +32,7 @@ import heapq
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
@@ -185,11 +185,12 @@ class FleetSnapshot:
         return divmod(self.stamp_ns, 1_000_000_000)
 
 
-@dataclass(frozen=True, order=True)
-class _Command:
+class _Command(NamedTuple):
+    """A stored command; ordered by (time_ns, sequence), which is unique, in the heap."""
+
     time_ns: int
     sequence: int
-    kind: str = ''          # 'thrust', 'voltage', 'settings' or 'hpu'
+    kind: str = ''          # 'thrust', 'voltage', 'settings', 'hpu', 'supply' or 'reset'
     index: int = 0
     value: Any = None
 
@@ -509,13 +510,20 @@ class FleetSystem:
         step = self.grid.step_ns
         return self.origin_ns + -(-(time_ns - self.origin_ns) // step) * step
 
-    def _next_expiry(self, after_ns: int) -> int | None:
-        """The first step start after ``after_ns`` at which a commanded thruster goes stale."""
+    def _next_expiry(self, after_ns: int, before_ns: int | None = None) -> int | None:
+        """The first step start after ``after_ns`` at which a commanded thruster goes stale.
+
+        None when there is none, or (with ``before_ns``) none before ``before_ns``.
+        """
         bank, step = self.bank, self.grid.step_ns
         watched = ~bank.stale & np.isfinite(bank.last_command_s)
         if not watched.any():
             return None
         last, timeout = bank.last_command_s[watched], bank.cmd_timeout_s[watched]
+        # Every physics tick asks; mostly the earliest expiry lies periods ahead.  A whole
+        # step of margin covers the rounding of the float test below (ns at 1e18: 256 ns).
+        if before_ns is not None and float((last + timeout).min()) * 1e9 > before_ns + step:
+            return None
         # A first guess on the grid, then corrected by the bank's own test on the same
         # floats (stale when s - t_last > timeout), so that the split is exactly where the
         # watchdog trips.
@@ -547,7 +555,7 @@ class FleetSystem:
             end = min(target, tick)
             if queue and queue[0].time_ns < end:
                 end = min(end, self._first_step_at_or_after(queue[0].time_ns))
-            expiry = self._next_expiry(self.time_ns)
+            expiry = self._next_expiry(self.time_ns, end)
             if expiry is not None and expiry < end:
                 end = expiry
             self.bank.advance(self.time_ns * 1e-9, (end - self.time_ns) // step)

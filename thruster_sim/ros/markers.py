@@ -141,6 +141,8 @@ class ThrusterMarkers:
         self._period_ns = int(round(1e9 / self.rate_hz)) if self.rate_hz > 0 else 0
         self._next_ns: int | None = None
         self._message = marker_array(self.names, layout.frame_id)
+        self._headers = [marker.header for marker in self._message.markers]
+        self._labels: list = [None] * len(self.names)    # the label positions set
         self.published = 0
         if not self._period_ns:
             return                      # markers_rate_hz 0: no topic at all
@@ -178,10 +180,12 @@ class ThrusterMarkers:
         for k, (arrow, label) in enumerate(zip(picture.thrusters, picture.labels)):
             shape, text = markers[2 * k], markers[2 * k + 1]
             _set_arrow(shape, arrow)
-            text.pose.position.x, text.pose.position.y, text.pose.position.z = label.position
+            if self._labels[k] != label.position:     # they move only with the layout
+                text.pose.position.x, text.pose.position.y, text.pose.position.z = label.position
+                self._labels[k] = label.position
         _set_arrow(markers[-1], picture.body_force)
-        for marker in markers:
-            marker.header.stamp = stamp
+        for header in self._headers:
+            header.stamp = stamp
         self._publisher.publish(self._message, now)
         self.published += 1
 
@@ -212,8 +216,15 @@ def marker_array(names, frame_id: str) -> MarkerArray:
     return MarkerArray(markers=markers)
 
 
+#: One ColorRGBA per colour: the messages share them, nothing changes them.
+_COLOURS: dict = {}
+
+
 def _set_arrow(marker: Marker, arrow: Arrow) -> None:
     start, end = marker.points
     start.x, start.y, start.z = arrow.start
     end.x, end.y, end.z = arrow.end
-    marker.color = _rgba(arrow.colour)
+    colour = _COLOURS.get(arrow.colour)
+    if colour is None:
+        colour = _COLOURS[arrow.colour] = _rgba(arrow.colour)
+    marker.color = colour

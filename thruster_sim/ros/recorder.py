@@ -96,6 +96,7 @@ class BagRecorder:
         #: topics whose received messages nodes of this process record (record_received)
         self._received: set[str] = set()
         self._rejected_types: set[str] = set()
+        self._unwanted: set[str] = set()        # topics on the graph no pattern matches
         self.discover()
         # On the steady clock: with use_sim_time a paused /clock must stop neither the
         # discovery of new publishers nor the flushing.
@@ -208,7 +209,12 @@ class BagRecorder:
                     self.node.get_logger().info(
                         f'recording {topic} through DDS: it has publishers in other processes')
                 continue
-            if not self._wanted(topic) or len(types) != 1:
+            if topic in self._unwanted:
+                continue
+            if not self._wanted(topic):
+                self._unwanted.add(topic)       # the patterns are fixed: never wanted
+                continue
+            if len(types) != 1:
                 continue
             self._add(topic, types[0])
 

@@ -77,6 +77,7 @@ class SupervisorNode(Node):
             for index, name in enumerate(self.names)}
         self._local_index = np.zeros(0, dtype=np.intp)      # layout index of local thrusters
         self._local_system_index = np.zeros(0, dtype=np.intp)  # their fleet system index
+        self._all_local = False
         self._joint_names = {name: f'{name}_joint' for name in self.names}
         self._known_names = set(self._joint_names.values()) | set(self.names)
         self._rejected = 0
@@ -153,6 +154,11 @@ class SupervisorNode(Node):
         local = [*zip(self._local_index, self._local_system_index), *local]
         self._local_index = np.array([i for i, _ in local], dtype=np.intp)
         self._local_system_index = np.array([b for _, b in local], dtype=np.intp)
+        # Every thruster of the layout in this process, in the layout's order: the body
+        # wrench is the snapshot's, the same sum (layout.body_wrench) of the same numbers.
+        self._all_local = (not self._wrench_subscriptions and
+                           sorted(self._local_index.tolist()) == list(range(len(self.names)))
+                           and (self._local_index == self._local_system_index).all())
 
     def on_physics(self, snapshot, stamp, now: int | None = None) -> None:
         """Take the local thrusters' wrenches of one ``FleetSnapshot`` (take_local_thrusters).
@@ -161,6 +167,12 @@ class SupervisorNode(Node):
         """
         if now is None:
             now = self.get_clock().now().nanoseconds
+        if self._all_local:
+            # One coherent set every tick: no thruster can be missing or silent.
+            self._last_seen_ns[:] = now
+            self._note_stamp(stamp)
+            self._publish_body(now, snapshot.body_wrench)
+            return
         index, system_index = self._local_index, self._local_system_index
         self._thrust[index] = snapshot.thrust_N[system_index]
         self._torque_x[index] = snapshot.axial_torque_Nm[system_index]
@@ -238,10 +250,11 @@ class SupervisorNode(Node):
             now = self.get_clock().now().nanoseconds
         return (self._last_seen_ns >= 0) & (now - self._last_seen_ns <= SILENT_AFTER_S * 1e9)
 
-    def _publish_body(self, now: int) -> None:
+    def _publish_body(self, now: int, body=None) -> None:
         # The one body-wrench sum (the fleet system's too): in-process thrusters' numbers
-        # come from its snapshot, remote ones' from their thrust_wrench messages.
-        self.body = self.layout.body_wrench(self._thrust, self._torque_x)
+        # come from its snapshot, remote ones' from their thrust_wrench messages; ``body``:
+        # the snapshot's own sum, when every thruster is in this process.
+        self.body = self.layout.body_wrench(self._thrust, self._torque_x) if body is None else body
         message = self._message
         message.header.stamp = self._latest_stamp
         force, torque = self._body_force, self._body_torque
