@@ -10,8 +10,10 @@ At nominal rates (8 thrusters, 1 kHz physics, 100 Hz publishing) this measures
   (the publisher's own timing),
 - command-to-wrench latency: a cmd_thrust step is published at a random moment;
   the latency is the receive time of the first hydraulics message whose
-  desired_thrust_N (index 12) has moved to the step (and of the thrust_wrench of
-  the same period, matched by stamp) minus the publish time,
+  desired_thrust_N (index 12) has left the old value towards the step (and of the
+  thrust_wrench of the same period, matched by stamp) minus the publish time; also
+  reported: to the first that has moved half the step (the fleet's rate limit,
+  eq. (15), needs three physics steps for half of a 200 N step, the floor none),
 
 for the fleet and, in the same run, for the "rclpy floor": a process of 9 bare
 rclpy nodes on the same EventsExecutor loop doing the fleet's publishing and
@@ -21,8 +23,9 @@ WrenchStamped (summed in the process, not taken through DDS), thrusters/markers
 (the fleet's MarkerArray of 17 markers) at the fleet's markers_rate_hz, 1 Hz
 diagnostics; every output serialised once, published as bytes and written with
 the fleet's writer (``thruster_sim.bag.writing.BagWriter``, the recorder's default
-zstd compression and chunk size, flushed every second); the 8 cmd_thrust topics
-and /diagnostics recorded through raw keep-all subscriptions as the fleet's
+zstd compression and chunk size, flushed every second); each cmd_thrust taken once,
+raw, by its thruster node, recorded and deserialised, as the fleet's nodes take
+theirs; /diagnostics recorded through a raw keep-all subscription as the fleet's
 recorder does.  The last cmd_thrust is echoed into desired_thrust_N of the next
 period, so the latency is measured the same way.  Issue 10's targets against it:
 fleet CPU <= 1.3x the floor's, cmd -> wrench latency p99 <= the floor's + 1 ms.
@@ -102,6 +105,9 @@ SINE_AMPLITUDE_N = 2000.0
 SINE_FREQUENCY_HZ = 0.02
 STEP_OFFSET_N = 100.0                # alternating +/- around the sine
 LATENCY_TIMEOUT_S = 0.25             # a step not seen within this is counted lost
+#: desired_thrust_N this far (N) towards a step shows that the step was applied; the old
+#: value is settled to 1 N, and one physics step of the rate limit moves it 40 N.
+FIRST_MOVE_N = 5.0
 
 from benchutil import code_state  # noqa: E402  (bench/, this script's folder)
 
@@ -198,8 +204,9 @@ def floor_main() -> int:
     The same work as the fleet's process minus the physics and the fleet's logic: every
     output is serialised once, published as bytes and written to a bag with the fleet's
     writer (``thruster_sim.bag.writing.BagWriter``, the recorder's compression default and
-    chunk size, flushed every ``flush_interval_s``), the commands and diagnostics are taken
-    twice (by the thruster node and by a raw keep-all subscription that records them), the
+    chunk size, flushed every ``flush_interval_s``), each command taken once by its thruster
+    node as raw bytes, recorded and deserialised (as the fleet's nodes do), the diagnostics
+    recorded through a raw keep-all subscription (as the fleet's recorder does), the
     body wrench is summed in the process (no DDS), thrusters/markers published at
     ``FLOOR_MARKERS_RATE_HZ`` and the HPU's two topics (``hpu/supply_pressure``,
     ``hpu/state``) every period with its diagnostics status once a second.
@@ -213,7 +220,7 @@ def floor_main() -> int:
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rclpy.serialization import serialize_message
+    from rclpy.serialization import deserialize_message, serialize_message
     from rclpy.time import Time
     from rosbags.typesys import Stores, get_typestore
     from sensor_msgs.msg import FluidPressure, JointState
@@ -287,9 +294,14 @@ def floor_main() -> int:
             diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
             self.command = 0.0
             self.next_row = NAMES.index(name) * 101     # a different row for each thruster
-            self.create_subscription(Float64, f'{base}/cmd_thrust', self.on_thrust, qos)
-            self.create_subscription(Float64, f'{base}/cmd_voltage', lambda m: None, qos)
-            self.create_subscription(JointState, 'cmd_thrust', lambda m: None, qos)
+            # The commands as the fleet's thruster nodes take them: one raw subscription
+            # each, the bytes recorded, then deserialised (JointState on cmd_thrust is the
+            # supervisor's alone, as in the fleet).
+            self.thrust_entry = connection(f'/{base}/cmd_thrust', 'std_msgs/msg/Float64')
+            self.create_subscription(Float64, f'{base}/cmd_thrust', self.on_thrust, qos,
+                                     raw=True)
+            self.create_subscription(Float64, f'{base}/cmd_voltage', lambda m: None, qos,
+                                     raw=True)
             self.create_timer(1.0, lambda: diagnostics(self, diagnostics_pub, name))
             self.wrench = WrenchStamped()
             self.wrench.header.frame_id = name                  # the fleet's default frame_id
@@ -299,8 +311,9 @@ def floor_main() -> int:
                 label=HYDRAULICS_LABEL, size=len(HYDRAULICS_FIELDS),
                 stride=len(HYDRAULICS_FIELDS))]
 
-        def on_thrust(self, message) -> None:
-            self.command = message.data
+        def on_thrust(self, data: bytes) -> None:
+            writer.write(self.thrust_entry, now_ns(), data)
+            self.command = deserialize_message(data, Float64).data
 
         def publish(self, stamp, time_s: float, log_time_ns: int) -> None:
             # Full-mantissa values, as the physics gives: zstd compresses zeros far better.
@@ -340,9 +353,7 @@ def floor_main() -> int:
             self.body = WrenchStamped()
             self.body.header.frame_id = 'base_link'
             self.create_subscription(JointState, 'cmd_thrust', lambda m: None, qos)
-            # What the fleet's recorder takes through DDS: the commands and the diagnostics.
-            for name in NAMES:
-                record_raw(self, Float64, f'/thrusters/{name}/cmd_thrust', 'std_msgs/msg/Float64')
+            # What the fleet's recorder takes through DDS: the diagnostics.
             record_raw(self, DiagnosticArray, '/diagnostics',
                        'diagnostic_msgs/msg/DiagnosticArray')
             self.create_timer(1.0, lambda: diagnostics(self, diagnostics_pub, 'floor'))
@@ -745,8 +756,12 @@ def analyse(driver: Driver, result: dict, steps) -> None:
     result['body_coherent'] = (len(body_stamps & wrench_stamps) / len(body_stamps)
                                if body_stamps else math.nan)
 
-    # Command-to-output latency.
-    to_hydraulics, to_wrench = [], []
+    # Command-to-output latency, by two criteria for "the output shows the step": the
+    # first hydraulics message whose desired_thrust_N has left the old value towards the
+    # step (by FIRST_MOVE_N), the target's; and the first that has moved half the step
+    # (the fleet's rate limit, eq. (15), moves 40 N a physics step: half a 200 N step
+    # takes three steps, the floor's echo none).
+    found = {'': ([], []), '_half': ([], [])}
     lost = unsettled = 0
     for index, t_pub, old, new in steps:
         if not (t0 <= t_pub < t1):
@@ -757,21 +772,26 @@ def analyse(driver: Driver, result: dict, steps) -> None:
             unsettled += 1                 # the previous step had not been applied yet
             continue
         jump = new - old
-        hit = None
-        for r in records:
-            if r[0] >= t_pub and (r[2] - old) * math.copysign(1.0, jump) > 0.5 * abs(jump):
-                hit = r
+        for suffix, threshold in (('', min(FIRST_MOVE_N, 0.5 * abs(jump))),
+                                  ('_half', 0.5 * abs(jump))):
+            hit = None
+            for r in records:
+                if r[0] >= t_pub and (r[2] - old) * math.copysign(1.0, jump) > threshold:
+                    hit = r
+                    break
+            if hit is None or hit[0] - t_pub > LATENCY_TIMEOUT_S * 1e9:
+                if not suffix:
+                    lost += 1
                 break
-        if hit is None or hit[0] - t_pub > LATENCY_TIMEOUT_S * 1e9:
-            lost += 1
-            continue
-        to_hydraulics.append((hit[0] - t_pub) * 1e-6)
-        stamp_ns = hit[1] * 1e9
-        match = min(driver.wrench[index], key=lambda w: abs(w[1] - stamp_ns), default=None)
-        if match is not None and abs(match[1] - stamp_ns) < 1e5:
-            to_wrench.append((match[0] - t_pub) * 1e-6)
-    result['lat_hydraulics'] = summary(to_hydraulics)
-    result['lat_wrench'] = summary(to_wrench)
+            to_hydraulics, to_wrench = found[suffix]
+            to_hydraulics.append((hit[0] - t_pub) * 1e-6)
+            stamp_ns = hit[1] * 1e9
+            match = min(driver.wrench[index], key=lambda w: abs(w[1] - stamp_ns), default=None)
+            if match is not None and abs(match[1] - stamp_ns) < 1e5:
+                to_wrench.append((match[0] - t_pub) * 1e-6)
+    for suffix, (to_hydraulics, to_wrench) in found.items():
+        result['lat_hydraulics' + suffix] = summary(to_hydraulics)
+        result['lat_wrench' + suffix] = summary(to_wrench)
     result['lat_lost'] = lost
     result['lat_unsettled'] = unsettled
 
@@ -899,6 +919,9 @@ def report(runs: list[dict], args, started: str, elapsed_s: float,
         row(f'cmd -> thrust_wrench latency {stat} (ms)', ('lat_wrench', stat), '', 2)
     for stat in ('p50', 'p99', 'max'):
         row(f'cmd -> hydraulics latency {stat} (ms)', ('lat_hydraulics', stat), '', 2)
+    for stat in ('p50', 'p99'):
+        row(f'cmd -> thrust_wrench latency to half the step {stat} (ms)',
+            ('lat_wrench_half', stat), '', 2)
     row('latency samples per run', ('lat_wrench', 'n'), '', 0)
     row('share of header-stamp periods not 10 ms, hfl (%)', ('stamp_off',), '', 2, 100.0)
     row('first to last thrust_wrench of a period received, p50 (ms)', ('tick_span', 'p50'),
