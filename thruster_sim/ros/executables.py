@@ -12,6 +12,7 @@ their own, so a deployment can spread them over processes or machines.
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 from typing import Callable
 
@@ -77,6 +78,10 @@ def _spin(prog: str, argv: list[str], build: Callable[[], list]) -> int:
             return 2
         for node in nodes:
             executor.add_node(node)
+        # What start-up built (modules, messages, the model) lives as long as the process:
+        # out of the collector's sight, a full collection takes ms rather than tens of ms
+        # (147 000 objects in the fleet), and does not hold a physics tick that long.
+        gc.freeze()
         # EventsExecutor.spin() of the rclpy 7.1.6 wheels busy-loops at 100 % CPU without
         # firing timers (measured); spin_once() in a loop works and returns on shutdown.
         # A signal is seen within one timeout.  A fleet that owns its clock steps in here.
