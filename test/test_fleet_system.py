@@ -184,3 +184,28 @@ def test_live_command_time_is_the_arrival_up_to_the_last_step_the_next_tick_publ
     assert system.live_command_time(31 * ms) == 29 * ms                 # the 30 ms tick late
     assert system.live_command_time(45 * ms) == 39 * ms                 # two ticks late
     assert system.live_command_time(15 * ms) == 20 * ms                 # not in the past
+
+
+@pytest.mark.parametrize('timeout_s', [0.0477, 0.0562, 0.0566999, 0.0567, 0.0577, 0.0587001])
+def test_stale_on_a_wall_clock_grid_where_the_watchdog_says_around_period_ends(timeout_s):
+    # On wall-clock times (1.7e9 s: ns rounding in the floats) and timeouts whose expiry
+    # falls around the end of a period: stale from the first step start s with
+    # s - t_last > timeout in the floats of the bank's own test, found here by trying
+    # every step; from there the command is 0 and the rate limit ramps down 100 N a step.
+    origin = 1_765_000_000 * 10 ** 9
+    system = FleetSystem(load_layout('quantum'),
+                         [{'max_thrust_rate_N_per_s': 100_000, 'cmd_timeout_s': timeout_s}] * 8,
+                         origin_ns=origin)
+    command_ns = origin + 12_300_000
+    system.command_thrust(0, 1000.0, command_ns)     # reaches 1000 N at origin + 23 ms
+    last_s = command_ns * 1e-9
+    expiry = next(origin + k * MS for k in range(200)
+                  if (origin + k * MS) * 1e-9 - last_s > timeout_s)
+    ticks = {(s.stamp_ns - origin) // MS: s for s in system.advance_to(origin + 100 * MS)}
+    for tick_ms, snapshot in ticks.items():
+        tick = origin + tick_ms * MS
+        ramp_steps = max(0, (tick - expiry) // MS)
+        assert snapshot.stale[0] == (tick > expiry), tick_ms
+        assert snapshot.hydraulics[0][FIELD_INDEX['desired_thrust_N']] == pytest.approx(
+            max(0.0, 1000.0 - 100.0 * ramp_steps) if tick_ms >= 30 else
+            snapshot.hydraulics[0][FIELD_INDEX['desired_thrust_N']]), tick_ms
