@@ -94,13 +94,19 @@ class FleetOutputs:
     one period to the next: all headers share one stamp, the joint states' and
     hydraulics' arrays are views into two tables filled from the snapshot.  ``hpu``: the
     fleet has the HPU model, so its two topics are written too; ``vehicle``: it has the
-    vehicle, so ``odom`` and ``accel`` are.
+    vehicle, so ``odom`` and ``accel`` are.  ``joint_names``, ``frame_ids``: each thruster's
+    (default ``<name>_joint``, ``<name>``); ``telemetry_every``: the thrusters' topics only
+    on every this many periods of the grid ``telemetry_grid`` (origin ns, period ns), counted
+    from its origin, as the fleet publishes them (thruster_telemetry_rate_hz).
     """
 
     def __init__(self, writer: BagWriter, typestore, layout: VehicleLayout, namespace: str,
                  joint_names: list[str] | None = None, hpu: bool = False,
-                 vehicle: bool = False) -> None:
+                 vehicle: bool = False, frame_ids: list[str] | None = None,
+                 telemetry_every: int = 1, telemetry_grid: tuple[int, int] = (0, 1)) -> None:
         self.writer, self.typestore, self.layout = writer, typestore, layout
+        self.telemetry_every = int(telemetry_every)
+        self._telemetry_grid = telemetry_grid
         self.types = types = typestore.types
         self.count = 0
         qos = [bag_qos()]
@@ -127,7 +133,8 @@ class FleetOutputs:
         self._joint = np.zeros((3, n))
         #: Row i is thruster i's hydraulics data, in HYDRAULICS_FIELDS order.
         self._hydraulics = np.zeros((n, len(HYDRAULICS_FIELDS)))
-        self._wrenches = [self._wrench(name) for name in layout.names]
+        frame_ids = frame_ids or list(layout.names)
+        self._wrenches = [self._wrench(frame) for frame in frame_ids]
         header = types['std_msgs/msg/Header']
         self._joint_states = [
             types[JOINT_STATE](header=header(stamp=self._stamp, frame_id=''),
@@ -143,6 +150,8 @@ class FleetOutputs:
                           for pair in ((wrench_c, self._wrenches[i]),
                                        (joint_c, self._joint_states[i]),
                                        (hydraulics_c, hydraulics[i]))]
+        #: How many of the messages are the thrusters' (first), the rest the fleet's.
+        self._thruster_messages = len(self._messages)
         self._messages.append((self.body_connection, self._body))
         self._hpu_state = np.zeros(len(HPU_FIELDS))
         self._pressure = None
@@ -165,6 +174,8 @@ class FleetOutputs:
         if vehicle:
             self._add_vehicle(namespace, header, qos)
         self._serialized = _SerializedPeriod(typestore, self._messages)
+        self._fleet_serialized = _SerializedPeriod(
+            typestore, self._messages[self._thruster_messages:])
 
     def _add_vehicle(self, namespace: str, header, qos) -> None:
         """The ``odom`` and ``accel`` messages on the shared stamp, all zero, and their topics."""
@@ -217,9 +228,14 @@ class FleetOutputs:
         if self._odom is not None:
             self._write_vehicle(snapshot.vehicle)
         write = self.writer.write
-        for connection, data in self._serialized.serialize():
+        # The fleet publishes thruster telemetry on its origin's tick and every so many after.
+        origin, period = self._telemetry_grid
+        serialized = (self._serialized if self.telemetry_every == 1 or
+                      (snapshot.stamp_ns - origin) // period % self.telemetry_every == 0
+                      else self._fleet_serialized)
+        for connection, data in serialized.serialize():
             write(connection, log_time_ns, data)
-        self.count += len(self._messages)
+            self.count += 1
 
     def _write_vehicle(self, vehicle) -> None:
         """Fill ``odom`` and ``accel`` from the snapshot's ``VehicleOutputs``."""

@@ -39,11 +39,13 @@ from ..signals import StopSignals
 from .errors import BagError
 from .outputs import FLOAT64, JOINT_STATE, WRENCH_STAMPED, FleetOutputs, bag_qos
 from .reading import BagMessage, BagReader, BagTopic, open_bag, relative_s
-from .resim_options import PROG, ResimOptions, start_settings, vehicle, vehicle_part
+from .resim_options import (PROG, ResimOptions, fleet_hpu_settings, start_settings,
+                            telemetry_every, vehicle, vehicle_part, with_recorded)
 from .writing import BagWriter
 
-__all__ = ['CommandRoute', 'ResimResult', 'Resimulation', 'bag_commands_in_window',
-           'command_routes', 'grid_origin', 'recorded_start_settings', 'resimulate']
+__all__ = ['CommandRoute', 'RecordedStart', 'ResimResult', 'Resimulation',
+           'bag_commands_in_window', 'command_routes', 'grid_origin', 'recorded_start',
+           'resimulate']
 
 DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 
@@ -136,27 +138,52 @@ def first_output_stamp(bag: BagReader, layout: VehicleLayout, namespace: str,
     return None
 
 
-def recorded_start_settings(bag: BagReader, routes: dict[str, CommandRoute],
-                            typestore) -> dict:
-    """The start-up settings the recording fleet put on ``fault_events`` ({}: none there)."""
-    topics = {name for name, route in routes.items() if route.kind == 'settings'}
-    if not topics:
-        return {}
-    for message in bag.messages(topics):
+@dataclass(frozen=True)
+class RecordedStart:
+    """The start-up settings the recording fleet put on ``fault_events`` (empty: none there)."""
+
+    fleet: dict          #: the supervisor's (``START_SETTINGS``)
+    thrusters: dict      #: {thruster name: its ``THRUSTER_START_SETTINGS`` not the defaults}
+
+    def joint_names(self, layout: VehicleLayout) -> list[str]:
+        """Each thruster's name in JointState messages, as the recording fleet had it."""
+        return [self.thrusters.get(name, {}).get('joint_name', f'{name}_joint')
+                for name in layout.names]
+
+    def frame_ids(self, layout: VehicleLayout) -> list[str]:
+        """Each thruster's ``thrust_wrench`` frame, as the recording fleet had it."""
+        return [self.thrusters.get(name, {}).get('frame_id', name) for name in layout.names]
+
+
+def recorded_start(bag: BagReader, namespace: str, typestore) -> RecordedStart:
+    """The start-up settings on the bag's ``{namespace}fault_events``; BagError if unreadable."""
+    topic = f'{namespace}fault_events'
+    fleet: dict | None = None
+    thrusters: dict = {}
+    if topic not in bag.topics or bag.topics[topic].msgtype != DIAGNOSTIC_ARRAY:
+        return RecordedStart({}, {})
+    for message in bag.messages({topic}):
         try:
             decoded = typestore.deserialize_cdr(message.data, DIAGNOSTIC_ARRAY)
         except Exception as error:  # noqa: BLE001 - any decoding failure means corrupt data
             raise BagError(f'{bag.path}: the message on {message.topic} at t = '
                            f'{relative_s(message.log_time_ns, bag.start_ns):.3f} s is not '
                            f'a valid {DIAGNOSTIC_ARRAY}: {error}') from None
-        for status in decoded.status:
-            if status.message == START_MESSAGE:
-                try:
-                    return event_changes(status)[1]
-                except ValueError as error:
-                    raise BagError(f'{bag.path}: the start-up settings on {message.topic}: '
-                                   f'{error}') from None
-    return {}
+        starts = [status for status in decoded.status if status.message == START_MESSAGE]
+        if not starts and fleet is not None:
+            # The start statuses all come at the grid's origin, before any other event.
+            break
+        for status in starts:
+            try:
+                node, changes = event_changes(status)
+            except ValueError as error:
+                raise BagError(f'{bag.path}: the start-up settings on {message.topic}: '
+                               f'{error}') from None
+            if node == 'thruster_supervisor':
+                fleet = changes if fleet is None else fleet
+            elif node.startswith('thruster_'):
+                thrusters.setdefault(node[len('thruster_'):], changes)
+    return RecordedStart(fleet or {}, thrusters)
 
 
 def grid_origin(bag: BagReader, layout: VehicleLayout, namespace: str, period_ns: int,
@@ -191,21 +218,30 @@ class Resimulation:
     def __init__(self, bag: BagReader, writer: BagWriter, layout: VehicleLayout,
                  settings: list[dict], routes: dict[str, CommandRoute], start_ns: int,
                  stop_ns: int, options: ResimOptions, stop: StopSignals | None = None,
-                 typestore=None, start: dict | None = None) -> None:
+                 typestore=None, start: dict | None = None,
+                 recorded: RecordedStart | None = None, hpu_settings: dict | None = None
+                 ) -> None:
         """``start``: the fleet's start-up settings (``resim_options.start_settings``;
-        None: the schema's defaults), ``typestore`` the one the bag is read with."""
+        None: the schema's defaults), ``typestore`` the one the bag is read with,
+        ``recorded`` what the bag says of its fleet's start (its thrusters' names),
+        ``hpu_settings`` the HPU's settings from the start (--fleet-set)."""
         self.bag, self.writer, self.layout, self.routes = bag, writer, layout, routes
         self.stop = stop
         self.typestore = typestore or get_typestore(Stores.ROS2_JAZZY)
+        options = with_recorded(options, {})     # rates and layout given or the defaults
         start = start if start is not None else start_settings({}, options)
+        recorded = recorded or RecordedStart({}, {})
         grid = PhysicsGrid.from_rates(options.physics_rate_hz, options.publish_rate_hz)
+        every = telemetry_every(start['thruster_telemetry_rate_hz'], options.publish_rate_hz)
         origin = grid_origin(bag, layout, options.namespace, grid.period_ns, start_ns,
                              self.typestore)
         part = vehicle_part(layout, start)
         try:
             self.system = FleetSystem(layout, settings, options.physics_rate_hz,
                                       options.publish_rate_hz, origin_ns=origin,
-                                      hpu=start['hpu'], vehicle=part)
+                                      joint_names=recorded.joint_names(layout),
+                                      hpu=start['hpu'], hpu_settings=hpu_settings,
+                                      vehicle=part)
         except ValueError as error:
             raise ValueError(f'the fleet with {_start_text(start)}: {error}') from None
         self.command_connections = {
@@ -214,7 +250,10 @@ class Resimulation:
         self.outputs = FleetOutputs(writer, self.typestore, layout, options.namespace,
                                     self.system.joint_names,
                                     hpu=self.system.supply is not None,
-                                    vehicle=self.system.vehicle is not None)
+                                    vehicle=self.system.vehicle is not None,
+                                    frame_ids=recorded.frame_ids(layout),
+                                    telemetry_every=every,
+                                    telemetry_grid=(origin, grid.period_ns))
         self.resets = 0
         self.start_ns, self.stop_ns = start_ns, stop_ns
         self.commands = 0
@@ -347,19 +386,23 @@ def resimulate(options: ResimOptions, stop: StopSignals | None = None,
 
     ``stop`` (SIGINT, SIGTERM) ends it early with a complete bag of what was simulated.
     """
-    layout, settings = vehicle(options)
     if options.output.exists():
         raise BagError(f'{options.output} exists already; resim writes a new bag')
     typestore = get_typestore(Stores.ROS2_JAZZY)
     with open_bag(options.bag) as bag:
+        recorded = recorded_start(bag, options.namespace, typestore)
+        options = with_recorded(options, recorded.fleet)
+        layout, settings = vehicle(options)
         routes, window = bag_commands_in_window(bag, layout, options, typestore)
-        start = start_settings(recorded_start_settings(bag, routes, typestore), options)
+        start = start_settings(recorded.fleet, options)
+        hpu_settings = fleet_hpu_settings(layout, options)
         writer = _open_writer(options, start)
         try:
             # --duration D: the outputs of D seconds, the tick at D included.
             stop_ns = window.stop_ns + (options.duration_s is not None)
             result = Resimulation(bag, writer, layout, settings, routes, window.start_ns,
-                                  stop_ns, options, stop, typestore, start).run()
+                                  stop_ns, options, stop, typestore, start, recorded,
+                                  hpu_settings).run()
         except BaseException:
             # A message that does not decode, or anything else: no half-simulated bag is
             # left to be mistaken for a whole one.

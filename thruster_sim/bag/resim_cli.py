@@ -13,15 +13,14 @@ import sys
 from pathlib import Path
 
 from ..console import ConsoleLogger, remove_ros_args
-from ..fleet.system import RUNTIME_SETTINGS
-from ..fleet.timing import RateError, steps_per_period
+from ..fleet.system import FAULT_SETTINGS, HPU_SETTINGS, RUNTIME_SETTINGS
 from ..layout import LayoutError
 from ..physics.control_curve import CURVE_CHOICES
 from ..signals import StopSignals
 from .arguments import non_negative, positive
 from .errors import BagError
 from .resim import resimulate
-from .resim_options import PROG, START_SCHEMA, ResimOptions
+from .resim_options import FLEET_SET_SETTINGS, PROG, ResimOptions
 
 __all__ = ['bag_directory', 'main', 'parse_options', 'stopped_prefix']
 
@@ -34,17 +33,28 @@ what-if overrides (applied in this order; patterns are shell globs):
                              HTE380BA-32 only, the other types keep refit
   --set NAME.SETTING=VALUE   a thruster node parameter, e.g. --set hfl.max_thrust_N=3000,
                              --set '*.cmd_timeout_s=1.0', --set vfl.enabled=false;
+                             --set 'h*.fault_leakage_factor=3' (HPU faults: hpu true);
                              settings (ranges as the thruster node's, see fleet --help):
                              {', '.join(RUNTIME_SETTINGS[:3])},
-                             {', '.join(RUNTIME_SETTINGS[3:])}
+                             {', '.join(RUNTIME_SETTINGS[3:])},
+                             {', '.join(list(FAULT_SETTINGS)[:2])},
+                             {', '.join(list(FAULT_SETTINGS)[2:4])},
+                             {', '.join(list(FAULT_SETTINGS)[4:])}
 the fleet's start-up settings (--fleet-set SETTING=VALUE, after those the bag recorded):
   resim builds the fleet system as the recording fleet did, from the start-up settings
   its bag holds on fault_events (a bag without them: the defaults), e.g.
   --fleet-set hpu=false      the paper's constant supply instead of the layout's HPU
   --fleet-set vehicle=true --fleet-set vehicle_type=quantum   the thrusters push the vehicle
                              (odom and accel written; reset_vehicle events repeated)
-  settings: {', '.join(list(START_SCHEMA)[:4])},
-            {', '.join(list(START_SCHEMA)[4:])}
+  --fleet-set hpu_pump_flow_loss_pct=60   an HPU setting from the start (the bag's recorded
+                             HPU events still act after it, at their times)
+  settings: {', '.join(FLEET_SET_SETTINGS[:4])},
+            {', '.join(FLEET_SET_SETTINGS[4:8])},
+            {', '.join(FLEET_SET_SETTINGS[8:])}
+  HPU settings: {', '.join(HPU_SETTINGS)}
+the layout and the rates: --layout, --physics-rate-hz and --publish-rate-hz default to those
+  the bag's fleet recorded at its start (a bag without them: quantum, 1000 Hz, 100 Hz), and
+  its thrusters' JointState names and frames and thruster_telemetry_rate_hz are the recorded.
 timing: a command acts from the first physics step that starts at or after its log time,
   on the grid of the fleet that recorded the bag when its outputs are in it (their stamps),
   else of the bag's start, as the live fleet applies the commands it records.
@@ -73,8 +83,8 @@ def parse_options(argv: list[str]) -> ResimOptions:
                         help='bag directory to write (must not exist), as ros2 bag record -o: '
                              'NEWBAG/metadata.yaml and NEWBAG/NEWBAG_0.mcap, as rosbag2 names '
                              'them; a .mcap suffix is dropped (-o out/x.mcap: the bag out/x)')
-    parser.add_argument('--layout', default='quantum', metavar='FILE_OR_NAME',
-                        help='vehicle layout (default quantum)')
+    parser.add_argument('--layout', metavar='FILE_OR_NAME',
+                        help="vehicle layout (default: the bag's recorded one, else quantum)")
     parser.add_argument('--set', action='append', default=[], dest='sets',
                         metavar='NAME.SETTING=VALUE', help='thruster node parameter override')
     parser.add_argument('--param', action='append', default=[], dest='params',
@@ -90,10 +100,12 @@ def parse_options(argv: list[str]) -> ResimOptions:
     parser.add_argument('--duration', type=positive, metavar='D', dest='duration_s',
                         help='simulate D seconds (default: to the bag\'s last message; '
                         'longer runs on past it, e.g. to see the watchdog stop)')
-    parser.add_argument('--physics-rate-hz', type=positive, default=1000.0, metavar='HZ',
-                        help='physics rate (default 1000), a multiple of the publish rate')
-    parser.add_argument('--publish-rate-hz', type=positive, default=100.0, metavar='HZ',
-                        help='rate of the output topics (default 100)')
+    parser.add_argument('--physics-rate-hz', type=float, metavar='HZ',
+                        help="physics rate, 10-20000, a whole multiple of the publish rate "
+                             "(default: the bag's recorded one, else 1000)")
+    parser.add_argument('--publish-rate-hz', type=float, metavar='HZ',
+                        help="rate of the output topics, 1-1000 (default: the bag's recorded "
+                             "one, else 100)")
     parser.add_argument('--namespace', default='/', metavar='NS',
                         help='namespace the fleet ran in (default /)')
     parser.add_argument('--sweep', type=Path, metavar='FILE',
@@ -102,11 +114,6 @@ def parse_options(argv: list[str]) -> ResimOptions:
     parser.add_argument('--variant-bags', action='store_true',
                         help='with --sweep: write each variant\'s bag too')
     args = parser.parse_args(argv)
-    try:
-        steps_per_period(args.physics_rate_hz, args.publish_rate_hz)
-    except RateError:
-        parser.error(f'--physics-rate-hz ({args.physics_rate_hz:g}) must be a whole multiple '
-                     f'of --publish-rate-hz ({args.publish_rate_hz:g})')
     if args.variant_bags and args.sweep is None:
         parser.error('--variant-bags needs --sweep FILE')
     if args.fleet_sets and args.sweep is not None:

@@ -13,19 +13,29 @@ import yaml
 
 from .. import settings as schema
 from ..fleet.events import START_SETTINGS
-from ..fleet.system import check_thruster_settings
+from ..fleet.system import HPU_SETTINGS, check_hpu_settings, check_thruster_settings
+from ..fleet.timing import RateError, steps_per_period
 from ..fleet.vehicle_part import VehiclePart
 from ..layout import VehicleLayout, load_layout
 from ..physics.control_curve import curve_for
 from ..physics.parameters import ParameterError, ThrusterParameters, parameters_from_mapping
 from ..settings import SettingError
 
-__all__ = ['PROG', 'ResimOptions', 'START_SCHEMA', 'start_settings', 'thruster_settings',
-           'vehicle', 'vehicle_part']
+__all__ = ['FLEET_SET_SETTINGS', 'OWN_OPTIONS', 'PROG', 'ResimOptions', 'START_SCHEMA',
+           'fleet_hpu_settings', 'start_settings', 'telemetry_every', 'thruster_settings',
+           'vehicle', 'vehicle_part', 'with_recorded']
 
 #: The fleet's start-up settings resim builds its system with (``fleet.events.START_SETTINGS``).
 START_SCHEMA = {s.name: s for s in schema.settings_of('supervisor', 'fleet')
                 if s.name in START_SETTINGS}
+
+#: The start-up settings resim's own options set (--layout, --physics-rate-hz,
+#: --publish-rate-hz) over the recorded ones, rather than --fleet-set.
+OWN_OPTIONS = {'layout': '--layout', 'physics_rate_hz': '--physics-rate-hz',
+               'publish_rate_hz': '--publish-rate-hz'}
+#: What --fleet-set takes: the start-up settings but OWN_OPTIONS, and the HPU's settings.
+FLEET_SET_SETTINGS = tuple(name for name in START_SCHEMA if name not in OWN_OPTIONS) + tuple(
+    HPU_SETTINGS)
 
 PROG = 'resim'
 
@@ -36,14 +46,14 @@ class ResimOptions:
 
     bag: Path
     output: Path
-    layout: str
+    layout: str | None             #: None: the bag's recorded layout, else the default
     sets: tuple[str, ...]          #: 'PATTERN.setting=VALUE', thruster node parameters
     params: tuple[str, ...]        #: 'TYPE.field=VALUE', thruster type parameters
     control_curve: str | None
     start_offset_s: float
     duration_s: float | None
-    physics_rate_hz: float
-    publish_rate_hz: float
+    physics_rate_hz: float | None  #: None: the bag's recorded rate, else the default
+    publish_rate_hz: float | None  #: None: the bag's recorded rate, else the default
     namespace: str
     sweep: Path | None = None      #: a sweep file: many variants at once (``sweep.py``)
     variant_bags: bool = False     #: with ``sweep``: also each variant's bag
@@ -144,6 +154,30 @@ def vehicle(options: ResimOptions) -> tuple[VehicleLayout, list[dict]]:
     return layout, thruster_settings(layout, options)
 
 
+def with_recorded(options: ResimOptions, recorded: dict) -> ResimOptions:
+    """``options`` with the layout and rates the bag ``recorded`` where the command line gave
+    none (else the schema's defaults), each checked by the schema; ValueError naming a bad one."""
+    values = {}
+    for name, option in OWN_OPTIONS.items():
+        given = getattr(options, name)
+        source = 'the recorded start-up setting'
+        value = given if given is not None else recorded.get(name, START_SCHEMA[name].default)
+        try:
+            values[name] = schema.validate(START_SCHEMA[name], value)
+        except schema.SettingError as error:
+            if given is None:
+                raise ValueError(f'{source} {error}') from None
+            raise ValueError(f'{option} {given!r}: must be '
+                             f'{START_SCHEMA[name].allowed(None)}') from None
+    try:
+        steps_per_period(values['physics_rate_hz'], values['publish_rate_hz'])
+    except RateError:
+        raise ValueError(f'the physics rate ({values["physics_rate_hz"]:g} Hz) must be a whole '
+                         f'multiple of the publish rate ({values["publish_rate_hz"]:g} Hz)'
+                         ) from None
+    return replace(options, **values)
+
+
 def start_settings(recorded: dict, options: ResimOptions) -> dict:
     """The start-up settings (START_SCHEMA) of the fleet to re-simulate: the schema's defaults,
     then those the bag recorded, then --fleet-set in order; ValueError naming a bad one."""
@@ -159,11 +193,43 @@ def start_settings(recorded: dict, options: ResimOptions) -> dict:
         name = name.strip()
         if not (equals and name):
             raise ValueError(f'--fleet-set {text!r}: expected SETTING=VALUE')
+        if name in HPU_SETTINGS:
+            continue    # fleet_hpu_settings
+        if name in OWN_OPTIONS:
+            raise ValueError(f'--fleet-set {text!r}: {name} is set by {OWN_OPTIONS[name]}')
         if name not in START_SCHEMA:
             raise ValueError(f'--fleet-set {text!r}: {name} is no start-up setting of the fleet '
-                             f'that resim takes; settings: {", ".join(START_SCHEMA)}')
+                             f'that resim takes; settings: {", ".join(FLEET_SET_SETTINGS)}')
         try:
             values[name] = schema.validate(START_SCHEMA[name], _setting_value(value.strip()))
+        except schema.SettingError as error:
+            raise ValueError(f'--fleet-set {text!r}: {error}') from None
+    return values
+
+
+def telemetry_every(rate_hz: float, publish_rate_hz: float) -> int:
+    """The publish ticks per thruster telemetry message at ``thruster_telemetry_rate_hz``
+    ``rate_hz`` (0: every tick), as the fleet has it; ValueError unless it divides the rate."""
+    if rate_hz == 0.0:
+        return 1
+    ratio = publish_rate_hz / rate_hz
+    if rate_hz > publish_rate_hz or abs(ratio - round(ratio)) > 1e-9:
+        raise ValueError(f'thruster_telemetry_rate_hz = {rate_hz:g}: must be 0 or a whole '
+                         f'divisor of the publish rate ({publish_rate_hz:g} Hz)')
+    return int(round(ratio))
+
+
+def fleet_hpu_settings(layout: VehicleLayout, options: ResimOptions) -> dict:
+    """The HPU's settings --fleet-set gives (HPU_SETTINGS), in order, checked with the layout's
+    ranges: the fleet system starts with them; ValueError naming a bad one."""
+    values: dict = {}
+    for text in options.fleet_sets:
+        name, _, value = text.partition('=')
+        name = name.strip()
+        if name not in HPU_SETTINGS:
+            continue
+        try:
+            values.update(check_hpu_settings(layout, {name: _setting_value(value.strip())}))
         except schema.SettingError as error:
             raise ValueError(f'--fleet-set {text!r}: {error}') from None
     return values

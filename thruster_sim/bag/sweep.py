@@ -63,7 +63,8 @@ from ..signals import StopSignals
 from .errors import BagError
 from .outputs import FleetOutputs
 from .reading import BagReader, open_bag, relative_s
-from .resim_options import ResimOptions, _apply_type_parameters, thruster_settings, vehicle
+from .resim_options import (ResimOptions, _apply_type_parameters, start_settings,
+                            telemetry_every, thruster_settings, vehicle, with_recorded)
 from .writing import BagWriter
 
 __all__ = ['DOF', 'SUMMARY_FIXED', 'SweepFleet', 'SweepResult', 'SweepVariant', 'load_sweep',
@@ -337,14 +338,17 @@ class SweepFleet(FleetSystem):
 
     def __init__(self, variants: Sequence[SweepVariant], physics_rate_hz: float,
                  publish_rate_hz: float, origin_ns: int, keep_snapshots: bool = False,
-                 compiled: bool | None = None, recorded_faults: bool = False) -> None:
+                 compiled: bool | None = None, recorded_faults: bool = False,
+                 joint_names: Sequence[str] | None = None) -> None:
         """Build the replicated fleet and the variants' HPUs, faults applied.
 
         ``recorded_faults``: the bag has settings events, which may hold faults: every
         variant is then fed by the HPU model (the paper's supply as an ideal HPU), which
-        takes faults.
+        takes faults.  ``joint_names[k]``: the layout's thruster k in JointState commands
+        (default ``<name>_joint``).
         """
         base = variants[0].layout
+        joints = list(joint_names or [f'{name}_joint' for name in base.names])
         self.base_layout, self.variants = base, list(variants)
         n = self.per_variant = len(base.thrusters)
         mounts, settings = [], []
@@ -356,8 +360,8 @@ class SweepFleet(FleetSystem):
         # The fleet's own HPU would feed all replicas from one pump: each variant has its
         # own here (the bank steps _SweepModel).
         super().__init__(layout, settings, physics_rate_hz, publish_rate_hz, origin_ns,
-                         joint_names=[f'{m.name}_joint' for v in variants
-                                      for m in v.layout.thrusters], hpu=False)
+                         joint_names=[f'{v.name}/{joint}' for v in variants
+                                      for joint in joints], hpu=False)
         own_model = [v.own_model and not recorded_faults for v in variants]
         own = np.repeat(own_model, n)
         fed = [v for v, o in zip(variants, own_model) if not o]
@@ -374,7 +378,7 @@ class SweepFleet(FleetSystem):
         self.replicas = np.arange(len(variants))[:, None] * n + np.arange(n)   # V x n
         self.keep_snapshots = keep_snapshots
         self.configuration = base.configuration_matrix()
-        self._base_aliases = [(f'{m.name}_joint', m.name) for m in base.thrusters]
+        self._base_aliases = list(zip(joints, base.names))
         v_count = len(variants)
         self.commanded_impulse = np.zeros((v_count, 6))
         self.delivered_impulse = np.zeros((v_count, 6))
@@ -574,7 +578,7 @@ class SweepResult:
 
 
 def _variant_writers(variants, system: SweepFleet, directory: Path, bag: BagReader, routes,
-                     options: ResimOptions, typestore):
+                     options: ResimOptions, typestore, recorded, telemetry: int):
     from .resim import _copy_connection
     writers = []
     for variant in variants:
@@ -583,8 +587,11 @@ def _variant_writers(variants, system: SweepFleet, directory: Path, bag: BagRead
         commands = {name: _copy_connection(writer, bag.topics[name], typestore)
                     for name in routes}
         outputs = FleetOutputs(writer, typestore, variant.layout, options.namespace,
-                               [f'{m.name}_joint' for m in variant.layout.thrusters],
-                               hpu=system.has_hpu(len(writers)))
+                               recorded.joint_names(variant.layout),
+                               hpu=system.has_hpu(len(writers)),
+                               frame_ids=recorded.frame_ids(variant.layout),
+                               telemetry_every=telemetry,
+                               telemetry_grid=(system.origin_ns, system.grid.period_ns))
         writers.append((writer, commands, outputs))
     return writers
 
@@ -595,31 +602,37 @@ def run_sweep(options: ResimOptions, sweep_file: Path, variant_bags: bool = Fals
 
     Raises ValueError for a bad sweep file, BagError for a bad bag or output directory.
     """
-    from .resim import bag_commands_in_window, grid_origin, recorded_start_settings
-    variants = load_sweep(sweep_file, options)
+    from .resim import bag_commands_in_window, grid_origin, recorded_start
     directory = options.output
     if directory.exists():
         raise BagError(f'{directory} exists already; resim --sweep writes a new directory')
     typestore = get_typestore(Stores.ROS2_JAZZY)
     wall_start = time.perf_counter()
     with open_bag(options.bag) as bag:
+        bag_start = recorded_start(bag, options.namespace, typestore)
+        options = with_recorded(options, bag_start.fleet)
+        variants = load_sweep(sweep_file, options)
         routes, window = bag_commands_in_window(bag, variants[0].layout, options, typestore)
         grid = PhysicsGrid.from_rates(options.physics_rate_hz, options.publish_rate_hz)
         origin = grid_origin(bag, variants[0].layout, options.namespace, grid.period_ns,
                              window.start_ns, typestore)
         recorded = any(route.kind == 'settings' for route in routes.values())
-        start = recorded_start_settings(bag, routes, typestore)
+        start = start_settings(bag_start.fleet, options)
+        telemetry = telemetry_every(start['thruster_telemetry_rate_hz'],
+                                    options.publish_rate_hz)
         # The variants are thrusters and HPUs: a vehicle, or an ideal supply the bag's
         # fleet had (variants choose theirs with hpu: {ideal: true}), is said, not swept.
         not_swept = tuple(f'{name} {str(value).lower()}' for name, value in start.items()
                           if (name, value) in (('vehicle', True), ('hpu', False)))
         system = SweepFleet(variants, options.physics_rate_hz, options.publish_rate_hz,
                             origin, keep_snapshots=variant_bags, compiled=compiled,
-                            recorded_faults=recorded)
+                            recorded_faults=recorded,
+                            joint_names=bag_start.joint_names(variants[0].layout))
         system.summary_from_ns = window.start_ns
         directory.mkdir(parents=True)
         writers = (_variant_writers(variants, system, directory, bag, routes, options,
-                                    typestore) if variant_bags else [])
+                                    typestore, bag_start, telemetry)
+                   if variant_bags else [])
         start_ns = window.start_ns
         stop_ns = window.stop_ns + (options.duration_s is not None)
         last_tick = [None]

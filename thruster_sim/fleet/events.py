@@ -9,8 +9,10 @@ them back with ``event_changes`` and applies them at their log time.
 
 Two more kinds of status share the topic, told apart by their message: at the grid's
 origin ``START_MESSAGE`` with the supervisor's start-up settings that shape the fleet
-system (``START_SETTINGS``: the HPU model on or off, the vehicle and its settings), which
-resim builds its system from; and ``RESET_MESSAGE`` (no values) when ``reset_vehicle``
+system (``START_SETTINGS``: the layout, the physics and publish rates, the HPU model on or
+off, the vehicle and its settings), and one per thruster whose names differ from the
+defaults (``THRUSTER_START_SETTINGS``: its JointState name, its frame), which resim builds
+its system from; and ``RESET_MESSAGE`` (no values) when ``reset_vehicle``
 puts the vehicle back, stamped with the time it acts from.
 """
 
@@ -20,8 +22,8 @@ from typing import Any
 
 from .. import settings as schema
 
-__all__ = ['EVENT_MESSAGE', 'RESET_MESSAGE', 'START_MESSAGE', 'START_SETTINGS', 'event_changes',
-           'event_text']
+__all__ = ['EVENT_MESSAGE', 'RESET_MESSAGE', 'START_MESSAGE', 'START_SETTINGS',
+           'THRUSTER_START_SETTINGS', 'event_changes', 'event_text']
 
 #: The message of every status of a settings event.
 EVENT_MESSAGE = 'settings changed'
@@ -30,9 +32,12 @@ START_MESSAGE = 'settings at start'
 #: The message of the status of a vehicle reset (``reset_vehicle``).
 RESET_MESSAGE = 'vehicle reset'
 #: The supervisor's start-up settings (read-only) that make the fleet system what it is.
-START_SETTINGS = ('hpu', 'vehicle', 'vehicle_type', 'propeller_model', 'initial_x_m',
+START_SETTINGS = ('layout', 'physics_rate_hz', 'publish_rate_hz', 'thruster_telemetry_rate_hz',
+                  'hpu', 'vehicle', 'vehicle_type', 'propeller_model', 'initial_x_m',
                   'initial_y_m', 'initial_z_m', 'initial_roll_rad', 'initial_pitch_rad',
                   'initial_yaw_rad', 'vehicle_step_s')
+#: A thruster's start-up settings (read-only) that name what it takes and publishes.
+THRUSTER_START_SETTINGS = ('joint_name', 'frame_id')
 _TYPES = {s.name: s.type for s in schema.SETTINGS}
 
 

@@ -37,7 +37,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from .. import settings as schema
 from .local_publisher import LocalPublisher
 from ..fleet.events import (EVENT_MESSAGE, RESET_MESSAGE, START_MESSAGE, START_SETTINGS,
-                            event_text)
+                            THRUSTER_START_SETTINGS, event_text)
 from ..fleet.system import (FAULT_SETTINGS, HPU_SETTINGS, RUNTIME_SETTINGS, FleetSystem,
                             check_hpu_settings, hpu_defaults, thruster_defaults)
 from ..fleet.telemetry import (FIELD_INDEX, HPU_FIELD_INDEX, HPU_FIELDS, HPU_LABEL,
@@ -239,8 +239,9 @@ class HpuInterface:
         self._state_pub.publish(self._state, now)
 
     def _record_start(self, snapshot) -> None:
-        """At the start: the supervisor's ``START_SETTINGS`` (the HPU model, the vehicle), then
-        as events the run-time settings given at start-up that differ from the schema's.
+        """At the start: the supervisor's ``START_SETTINGS`` (layout, rates, HPU model, vehicle),
+        each thruster's ``THRUSTER_START_SETTINGS`` that differ from the defaults, then as
+        events the run-time settings given at start-up that differ from the schema's.
 
         So that resim, which starts from the defaults, builds and starts the system the live
         fleet did.
@@ -250,6 +251,14 @@ class HpuInterface:
         self._publish_event(self.node.get_fully_qualified_name(),
                             {name: values[name] for name in START_SETTINGS if name in values},
                             origin, START_MESSAGE)
+        for node in self.thrusters.values():
+            names = {name: getattr(node, name) for name in THRUSTER_START_SETTINGS}
+            defaults = {'joint_name': f'{node.thruster_name}_joint',
+                        'frame_id': node.thruster_name}
+            names = {k: v for k, v in names.items() if v != defaults[k]}
+            if names:
+                self._publish_event(node.get_fully_qualified_name(), names, origin,
+                                    START_MESSAGE)
         default_hpu = hpu_defaults(system.layout)
         hpu = {k: v for k, v in system.hpu_settings.items() if v != default_hpu[k]}
         if hpu:
