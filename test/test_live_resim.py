@@ -217,3 +217,83 @@ def test_resim_of_a_live_bag_on_the_fleets_own_clock_reproduces_it(tmp_path, pro
     assert max(f[0] for f in hfl) > 500
     body = [v for (topic, _), v in live.items() if topic == '/body_wrench']
     assert max(b[0] for b in body) > 2000 and max(b[5] for b in body) > 1000
+
+
+def _stamps(bag, topic: str) -> list[int]:
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        return [_stamp_ns(reader.deserialize(raw, c.msgtype))
+                for c, _, raw in reader.messages([c for c in reader.connections
+                                                  if c.topic == topic])]
+
+
+def _first(bag, topic: str):
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        for c, _, raw in reader.messages([c for c in reader.connections if c.topic == topic]):
+            return reader.deserialize(raw, c.msgtype)
+    return None
+
+
+def test_resim_of_a_live_bag_takes_the_thrusters_joint_names_and_frames(tmp_path, probe):
+    """A thruster with a joint_name and frame_id of its own: its JointState commands act in
+    resim as they did live, and its outputs carry the same names."""
+    bags = tmp_path / 'bags'
+    fleet = Process('fleet', '-p', f'record_directory:={bags}',
+                    '-p', 'thruster_hfl:joint_name:=hfl_prop',
+                    '-p', 'thruster_hfl:frame_id:=hfl_link', log_dir=tmp_path)
+    try:
+        probe.listen(WrenchStamped, 'body_wrench')
+        probe.wait_for('body_wrench', 5, timeout=30)
+        joint = JointState(name=['hfl_prop'], effort=[3000.0])
+        stream(probe, JointState, {'cmd_thrust': joint}, 1.0, subscribers=1)
+        last = probe.messages('body_wrench')[-1].header.stamp
+        probe.wait_for_stamp('body_wrench', last.sec + 1e-9 * last.nanosec + 0.2, timeout=30)
+    finally:
+        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
+    live_bag = only_bag(bags)
+    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    live, _ = outputs(live_bag)
+    offline, _ = outputs(tmp_path / 'resim')
+    common = sorted(k for k in set(live) & set(offline) if k[0].endswith('thrust_wrench'))
+    assert len(common) >= 0.99 * len([k for k in live if k[0].endswith('thrust_wrench')])
+    for key in common:
+        assert np.all(np.abs(live[key] - offline[key]) <= 1e-9 * np.abs(live[key]) + 1e-12), \
+            (key, live[key], offline[key])
+    # The command moved hfl (a 3000 N command reaches most of it in 1 s), offline too.
+    hfl = [offline[k][0] for k in common if k[0] == '/thrusters/hfl/thrust_wrench']
+    assert max(hfl) > 2500
+    wrench = _first(tmp_path / 'resim', '/thrusters/hfl/thrust_wrench')
+    joint_state = _first(tmp_path / 'resim', '/thrusters/hfl/joint_state')
+    assert wrench.header.frame_id == 'hfl_link' and list(joint_state.name) == ['hfl_prop']
+    assert _first(tmp_path / 'resim', '/thrusters/hfr/thrust_wrench').header.frame_id == 'hfr'
+
+
+def test_resim_of_a_live_bag_takes_its_rates(tmp_path, probe):
+    """physics 2000 Hz, publish 50 Hz, thruster telemetry 25 Hz: resim steps and writes on
+    the recorded rates, every output on the live stamps."""
+    bags = tmp_path / 'bags'
+    fleet = Process('fleet', '-p', f'record_directory:={bags}', '-p', 'physics_rate_hz:=2000.0',
+                    '-p', 'publish_rate_hz:=50.0', '-p', 'thruster_telemetry_rate_hz:=25.0',
+                    log_dir=tmp_path)
+    try:
+        probe.listen(WrenchStamped, 'body_wrench')
+        probe.wait_for('body_wrench', 5, timeout=30)
+        stream(probe, Float64, {'thrusters/hfl/cmd_thrust': Float64(data=3000.0)}, 1.2)
+        stream(probe, Float64, {'thrusters/hfl/cmd_thrust': Float64(data=-2000.0)}, 0.6)
+        last = probe.messages('body_wrench')[-1].header.stamp
+        probe.wait_for_stamp('body_wrench', last.sec + 1e-9 * last.nanosec + 0.2, timeout=30)
+    finally:
+        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
+    live_bag = only_bag(bags)
+    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    # Per 20 ms tick: body_wrench and hpu/state; per 40 ms 8 thrusters x 2 outputs.
+    live = assert_reproduced(live_bag, tmp_path / 'resim', 10)
+    for topic, period_ns in (('/thrusters/hfl/thrust_wrench', 40_000_000),
+                             ('/body_wrench', 20_000_000)):
+        live_stamps, offline_stamps = (_stamps(bag, topic) for bag in (live_bag,
+                                                                       tmp_path / 'resim'))
+        assert np.all(np.diff(live_stamps) == period_ns)
+        # The same stamps where both ran (resim runs on to the bag's last message).
+        inside = [s for s in offline_stamps if live_stamps[0] <= s <= live_stamps[-1]]
+        assert inside == live_stamps
+    hfl = [v[0] for (topic, _), v in live.items() if topic == '/thrusters/hfl/thrust_wrench']
+    assert max(hfl) > 2500 and min(hfl) < -1000
