@@ -13,7 +13,7 @@ from test_replay import (BAG_START_NS, COMMAND, FLOAT64, FULL_SCALE_N, TYPESTORE
                          step_commands, write_bag)
 from thruster_sim.bag.resim_cli import main as resim_main
 from thruster_sim.layout import load_layout
-from thruster_sim.fleet.telemetry import HYDRAULICS_FIELDS, HYDRAULICS_LABEL, LIMIT_BITS
+from thruster_sim.fleet.telemetry import HPU_FIELDS, HYDRAULICS_FIELDS, HYDRAULICS_LABEL, LIMIT_BITS
 
 LAYOUT = load_layout('quantum')
 OUTPUT_TOPICS = [f'/thrusters/{name}/{topic}' for name in LAYOUT.names
@@ -544,3 +544,88 @@ def test_a_vehicle_file_that_cannot_be_used_is_one_line_and_exit_2(step, tmp_pat
     error = capfd.readouterr().err.strip()
     assert len(error.splitlines()) == 1 and 'vehicle_type' in error and 'none.yaml' in error
     assert not (tmp_path / 'bad').exists()
+
+
+TWO_THRUSTERS = """\
+vehicle: two thrusters
+frame_id: base_link
+thrusters:
+  - name: hfl
+    type: hte380ba_32
+    position_m: [1.0, 0.5, 0.0]
+    orientation_rpy_rad: [0.0, 0.0, 0.0]
+    propeller_handedness: 1
+  - name: side
+    type: hte380ba_32
+    position_m: [-1.0, 0.0, 0.0]
+    orientation_rpy_rad: [0.0, 0.0, 1.5707963267948966]
+    propeller_handedness: -1
+"""
+
+
+def test_the_recorded_layout_and_rates_are_resims_unless_given(tmp_path):
+    """A bag whose fleet ran a layout of its own at 2000/50 Hz with thruster telemetry at
+    25 Hz: resim writes that layout's topics at those rates; --layout and --publish-rate-hz
+    override them."""
+    layout = tmp_path / 'two.yaml'
+    layout.write_text(TWO_THRUSTERS)
+    start = {'layout': str(layout), 'physics_rate_hz': '2000.0', 'publish_rate_hz': '50.0',
+             'thruster_telemetry_rate_hz': '25.0', 'hpu': 'true'}
+    commands = [(f'/thrusters/{name}/cmd_thrust', FLOAT64, k / 100.0, float64(2000.0))
+                for k in range(200) for name in ('hfl', 'side')]
+    write_bag(tmp_path / 'two', commands + [
+        (*EVENTS, 0.0, _event(0.0, 'settings at start', start))])
+    topics = run(tmp_path, 'resim', bag=tmp_path / 'two')
+    # Ticks on 0, 20, ..., 1980 ms: 100 body wrenches; the thrusters' on every other one.
+    assert len(topics['/body_wrench']) == 100
+    stamps = [m['header']['stamp'] for _, m in topics['/thrusters/side/thrust_wrench']]
+    assert len(stamps) == 50
+    assert [s['sec'] * 10**9 + s['nanosec'] - BAG_START_NS for s in stamps] == [
+        40_000_000 * k for k in range(50)]
+    assert not any(topic.startswith('/thrusters/vfl') for topic in topics)
+    assert max(thrust(m) for _, m in topics['/thrusters/side/thrust_wrench']) > 1000
+    # The command line's own: the Quantum (its hfl takes the bag's hfl commands), 100 Hz.
+    topics = run(tmp_path, 'quantum', '--layout', 'quantum', '--publish-rate-hz', 100,
+                 bag=tmp_path / 'two')
+    assert '/thrusters/side/thrust_wrench' not in topics
+    assert len(topics['/body_wrench']) == 200
+    assert len(topics['/thrusters/vfl/thrust_wrench']) == 50      # telemetry 25 Hz of 100
+
+
+@pytest.mark.parametrize('options, words', [
+    (['--physics-rate-hz', '0.5', '--publish-rate-hz', '0.5'],
+     ['--physics-rate-hz', '0.5', '10', '20000']),
+    (['--publish-rate-hz', '2000'], ['--publish-rate-hz', '2000', '1000']),
+    (['--physics-rate-hz', '1550'], ['1550', 'whole multiple', '100'])])
+def test_a_bad_rate_is_one_line_and_exit_2(step, tmp_path, capfd, options, words):
+    directory = step[0]
+    assert resim_main(['resim', str(directory / 'step'), '-o', str(tmp_path / 'bad'),
+                       *options]) == 2
+    lines = capfd.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and all(word in lines[0] for word in words), lines
+    assert not (tmp_path / 'bad').exists()
+
+
+def test_help_lists_the_fault_and_hpu_settings(capsys):
+    with pytest.raises(SystemExit):
+        resim_main(['resim', '--help'])
+    text = capsys.readouterr().out
+    for name in ('fault_valve_gain_loss_pct', 'fault_spool_stuck', 'fault_spool_position_mm',
+                 'fault_leakage_factor', 'fault_motor_efficiency_loss_pct',
+                 'fault_propeller_efficiency_loss_pct', 'hpu_pump_flow_loss_pct',
+                 'hpu_total_loss', 'thruster_telemetry_rate_hz'):
+        assert name in text, name
+
+
+def test_fleet_set_takes_an_hpu_setting_from_the_start(tmp_path):
+    """--fleet-set hpu_pump_flow_loss_pct=60: the pump's limit is 40 % of the Quantum's
+    210 L/min from the first tick, until the bag's recorded 20 % loss at 1 s."""
+    write_bag(tmp_path / 'step', step_commands(seconds=2.0, step_s=STEP_S) + [
+        (*EVENTS, 1.0, _event(1.0, 'settings changed', {'hpu_pump_flow_loss_pct': '20.0'}))])
+    topics = run(tmp_path, 'lossy', '--fleet-set', 'hpu_pump_flow_loss_pct=60',
+                 bag=tmp_path / 'step', only={'/hpu/state'})
+    index = HPU_FIELDS.index('pump_flow_limit_m3_s')
+    limits = {round((t - BAG_START_NS) * 1e-6): m['data'][index]
+              for t, m in topics['/hpu/state']}
+    assert abs(limits[0] - 0.4 * 3.5e-3) < 1e-12 and abs(limits[990] - 0.4 * 3.5e-3) < 1e-12
+    assert abs(limits[1010] - 0.8 * 3.5e-3) < 1e-12
