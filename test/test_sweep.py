@@ -1,7 +1,7 @@
 """resim --sweep: many what-if variants of a recorded run in one fleet system (no rclpy).
 
-Independent numbers: plain ``resim`` of the same bag (its bag, byte for byte), the rate-limit
-ramp of eq. (15) in closed form for the commanded impulse, the pump's flows (210 vs 150
+Independent numbers: plain ``resim`` of the same bag (its bag, byte for byte), the bag's
+commands held, in closed form, for the commanded impulse, the pump's flows (210 vs 150
 L/min), a thruster that is off delivering nothing, and rclpy made unimportable.
 """
 
@@ -110,25 +110,32 @@ def test_a_smaller_pump_delivers_less_impulse_on_a_saturating_bag(tmp_path, satu
     output = sweep(tmp_path, [{'name': 'quantum_210'},
                               {'name': 'pump_150', 'hpu': {'pump_max_flow_m3_per_s':
                                                            150 / 60000}},
-                              {'name': 'paper', 'hpu': {'ideal': True}}], bag=saturating)
+                              {'name': 'paper', 'hpu': {'ideal': True}},
+                              {'name': 'limit_3000', 'set': ['*.max_thrust_N=3000']}],
+                   bag=saturating)
     rows = summary(output)
-    assert set(rows) == {'quantum_210', 'pump_150', 'paper'}
+    assert set(rows) == {'quantum_210', 'pump_150', 'paper', 'limit_3000'}
     fx = {name: float(row['delivered_impulse_Fx']) for name, row in rows.items()}
     fz = {name: float(row['delivered_impulse_Fz']) for name, row in rows.items()}
     assert fx['pump_150'] < 0.9 * fx['quantum_210'] < 0.9 * fx['paper']
     assert abs(fz['pump_150']) < 0.9 * abs(fz['quantum_210']) < 0.9 * abs(fz['paper'])
-    for name in rows:   # the same commands: the same commanded impulse
-        assert float(rows[name]['commanded_impulse_Fx']) == pytest.approx(
-            float(rows['paper']['commanded_impulse_Fx']), rel=1e-12)
-    # Commanded: each thruster ramps at its eq. (15) rate to its limit from 0.2 s and holds
-    # to 2.0 s (the last tick): impulse T (1.8 s - T / (2 r)), summed through B.
+    for name in rows:   # the same commands: the same commanded impulse, whatever the limit
+        for dof in ('Fx', 'Fz'):
+            assert float(rows[name][f'commanded_impulse_{dof}']) == pytest.approx(
+                float(rows['paper'][f'commanded_impulse_{dof}']), rel=1e-12)
+    # Commanded: the bag's commands, each thruster's full thrust T in force from the period
+    # after 0.2 s to the last tick, 1.99 s (the bag's last command; 100 Hz commands are well
+    # within cmd_timeout_s): 179 periods of 10 ms, impulse T 1.79 s, through B.
     B = LAYOUT.configuration_matrix()
-    limits = [m.parameters.constraints for m in LAYOUT.thrusters]
-    per_thruster = np.array([c.max_thrust_N * (1.8 - c.max_thrust_N
-                                               / (2 * c.max_thrust_rate_N_per_s))
-                             for c in limits])
-    assert float(rows['paper']['commanded_impulse_Fx']) == pytest.approx(
-        (B @ per_thruster)[0], rel=0.01)
+    per_thruster = np.array([m.parameters.constraints.max_thrust_N * 1.79
+                             for m in LAYOUT.thrusters])
+    for dof in ('Fx', 'Fz'):
+        assert float(rows['paper'][f'commanded_impulse_{dof}']) == pytest.approx(
+            (B @ per_thruster)[('Fx', 'Fy', 'Fz').index(dof)], rel=1e-8)
+    # The lower limit shows as a shortfall: each thruster gives at most 3000 N of more asked.
+    delivered_fx = float(rows['limit_3000']['delivered_impulse_Fx'])
+    assert delivered_fx <= np.abs(B[0]) @ np.full(8, 3000.0 * 1.79)
+    assert delivered_fx < 0.8 * float(rows['limit_3000']['commanded_impulse_Fx'])
     # The HPU saturates and sags, more with the smaller pump; the paper's supply never does.
     assert float(rows['pump_150']['hpu_saturated_s']) > 1.0
     assert float(rows['paper']['hpu_saturated_s']) == 0.0

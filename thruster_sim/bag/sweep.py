@@ -511,8 +511,13 @@ class SweepFleet(FleetSystem):
         model = self.bank.model
         thrust, supply_Pa, saturated = model.observe(self.bank.state)
         thrust = thrust.reshape(v_count, n)
-        desired = self.bank.desired_thrust_N.reshape(v_count, n)
-        self.commanded_impulse += desired @ self.configuration.T * period_s
+        bank = self.bank
+        desired = bank.desired_thrust_N.reshape(v_count, n)
+        # Commanded: the bag's thrust commands as the fleet holds them (the watchdog zeroes
+        # one older than cmd_timeout_s), before any variant's saturation or rate limit, as
+        # report's "asked"; a thruster driven by voltage is asked its desired thrust.
+        asked = np.where(bank.voltage_mode, bank.desired_thrust_N, bank.command)
+        self.commanded_impulse += asked.reshape(v_count, n) @ self.configuration.T * period_s
         self.delivered_impulse += thrust @ self.configuration.T * period_s
         np.maximum(self.max_tracking_error_N, np.abs(desired - thrust),
                    out=self.max_tracking_error_N)
