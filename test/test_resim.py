@@ -629,3 +629,30 @@ def test_fleet_set_takes_an_hpu_setting_from_the_start(tmp_path):
               for t, m in topics['/hpu/state']}
     assert abs(limits[0] - 0.4 * 3.5e-3) < 1e-12 and abs(limits[990] - 0.4 * 3.5e-3) < 1e-12
     assert abs(limits[1010] - 0.8 * 3.5e-3) < 1e-12
+
+
+def test_a_recorded_joint_name_is_taken_by_resim_and_report(tmp_path):
+    """The fleet's hfl took JointState commands as hfl_prop (its start status says so):
+    resim applies {name: [hfl_prop]} to hfl and names its joint_state so, and report finds
+    the thrust asked of hfl in those commands."""
+    from thruster_sim.bag.report import read_fleet
+    types = TYPESTORE.types
+    start = _event(0.0, 'settings at start', {'joint_name': 'hfl_prop', 'frame_id': 'hfl_link'})
+    start.status[0].name = '/thruster_hfl'
+    header = types['std_msgs/msg/Header'](stamp=types['builtin_interfaces/msg/Time'](
+        sec=0, nanosec=0), frame_id='')
+    joint = types['sensor_msgs/msg/JointState'](
+        header=header, name=['hfl_prop'], position=np.zeros(0), velocity=np.zeros(0),
+        effort=np.array([3000.0]))
+    write_bag(tmp_path / 'joint', [('/cmd_thrust', 'sensor_msgs/msg/JointState', k / 100.0,
+                                    joint) for k in range(150)] + [(*EVENTS, 0.0, start)])
+    topics = run(tmp_path, 'resim', bag=tmp_path / 'joint',
+                 only={'/thrusters/hfl/thrust_wrench', '/thrusters/hfl/joint_state'})
+    wrenches = topics['/thrusters/hfl/thrust_wrench']
+    assert max(thrust(m) for _, m in wrenches) > 2500      # 3000 N asked for 1.5 s
+    assert wrenches[0][1]['header']['frame_id'] == 'hfl_link'
+    assert topics['/thrusters/hfl/joint_state'][0][1]['name'] == ['hfl_prop']
+    record = read_fleet(tmp_path / 'resim')
+    (hfl,) = [t for t in record.thrusters if t.name == 'hfl']
+    assert hfl.commands is not None and len(hfl.commands.values) == 150
+    assert set(hfl.commands.values.tolist()) == {3000.0}

@@ -47,6 +47,7 @@ from ..fleet.telemetry import LIMIT_BITS
 from .arguments import positive
 from .errors import BagError
 from .reading import BagReader, open_bag
+from .resim import recorded_start
 
 __all__ = ['FleetRecord', 'ThrusterRecord', 'main', 'read_fleet', 'summarise', 'write_report']
 
@@ -187,7 +188,10 @@ def read_fleet(path: str | Path, layout_name: str = 'quantum', namespace: str = 
         commands = {n: [] for n in names}
         voltages = dict.fromkeys(names, 0)
         body_t, body, requests = [], [], []
-        joints = {f'{n}_joint': n for n in names} | {n: n for n in names}
+        # The names the recording fleet's thrusters took JointState commands by (its start
+        # status on fault_events), and their own names, as the fleet matches them.
+        recorded = recorded_start(bag, ns, _TYPESTORE).joint_names(layout)
+        joints = {recorded[layout.names.index(n)]: n for n in names} | {n: n for n in names}
         for message in bag.messages(topics):
             kind, name = topics[message.topic]
             t = (message.log_time_ns - start_ns) * 1e-9
