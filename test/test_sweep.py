@@ -157,9 +157,12 @@ def test_faults_and_settings_of_a_variant_act_on_it_alone(tmp_path, saturating):
     assert float(rows['paper']['max_tracking_error_N_hfl']) < 0.6 * top   # the lag of the ramp
     assert float(rows['hfl_off']['delivered_impulse_Fx']) < float(
         rows['paper']['delivered_impulse_Fx'])
-    # max_thrust_N 3000: hfl's commanded share of the surge impulse shrinks, the others not.
-    assert float(rows['hfl_3000']['commanded_impulse_Fx']) < float(
-        rows['paper']['commanded_impulse_Fx'])
+    # max_thrust_N 3000: the same commands, so the same commanded impulse; hfl delivers less
+    # of it, the others the same.
+    assert float(rows['hfl_3000']['commanded_impulse_Fx']) == pytest.approx(
+        float(rows['paper']['commanded_impulse_Fx']), rel=1e-12)
+    assert float(rows['hfl_3000']['delivered_impulse_Fx']) < float(
+        rows['paper']['delivered_impulse_Fx'])
     assert float(rows['hfl_3000']['max_tracking_error_N_hfr']) == pytest.approx(
         float(rows['paper']['max_tracking_error_N_hfr']), rel=1e-12)
 
