@@ -50,8 +50,8 @@ import yaml
 from rosbags.typesys import Stores, get_typestore
 
 from ..fleet.events import EVENT_MESSAGE, event_changes
-from ..fleet.system import FAULT_SETTINGS, HPU_SETTINGS, FleetSnapshot, FleetSystem, \
-    check_hpu_settings, check_thruster_settings
+from ..fleet.system import FAULT_SETTINGS, FleetSnapshot, FleetSystem, apply_hpu_settings, \
+    apply_thruster_faults, check_hpu_settings, check_thruster_settings
 from ..fleet.timing import PhysicsGrid
 from ..layout import VehicleLayout
 from ..physics.control_curve import curve_for
@@ -406,11 +406,7 @@ class SweepFleet(FleetSystem):
 
     def command_all(self, kind: str, index: int, value: float, time_ns: int) -> None:
         """Thruster ``index`` of the layout, in every variant: 'thrust' (N) or 'voltage' (V)."""
-        value = float(value)
-        if not math.isfinite(value):
-            self.bank.rejected[self.replicas[:, index]] += 1
-            return
-        self._store(f'all {kind}', index, value, time_ns)
+        self.command_many(kind, self.replicas[:, index], value, time_ns)
 
     def command_joint_states_all(self, names: Sequence[str], efforts: Sequence[float],
                                  time_ns: int) -> None:
@@ -453,49 +449,19 @@ class SweepFleet(FleetSystem):
         fed, n = self.bank.model.fed, self.per_variant
         if command.kind == 'all hpu':
             for g in range(fed.groups):
-                for name, value in command.value.items():
-                    kind, factor = HPU_SETTINGS[name]
-                    if kind == 'other_demand':
-                        fed.set_other_demand(g, float(value) * factor)
-                    else:
-                        fed.set_hpu_fault(g, kind, float(value) * factor)
+                apply_hpu_settings(fed, g, command.value)
             return
         values = command.value
         for v, replica in enumerate(self.replicas[:, command.index].tolist()):
             position = int(self.group_of[v]) * n + command.index
-            for name, value in values.items():
-                kind, factor = FAULT_SETTINGS[name]
-                if factor is not None:
-                    fed.set_thruster_fault(position, kind, float(value) * factor)
-            settings = {**self.settings[replica], **values}
-            if 'fault_spool_stuck' in values or 'fault_spool_position_mm' in values:
-                stuck = settings.get('fault_spool_stuck', False)
-                fed.set_thruster_fault(position, 'spool_stuck_m', settings.get(
-                    'fault_spool_position_mm', 0.0) * 1e-3 if stuck else math.nan)
-            self.settings[replica] = settings
+            apply_thruster_faults(fed, position, self.settings[replica], values)
+            self.settings[replica] = {**self.settings[replica], **values}
 
     def _apply(self, command) -> None:
-        if not command.kind.startswith('all '):
-            super()._apply(command)
-            return
         if command.kind in ('all hpu', 'all faults'):
             self._apply_recorded(command)
-            return
-        voltage = command.kind == 'all voltage'
-        chosen = self.replicas[:, command.index]
-        bank, now_s, value = self.bank, command.time_ns * 1e-9, command.value
-        if not voltage and bank.voltage_mode[chosen].any():
-            # From open loop back to thrust: the bank's own rule, thruster by thruster.
-            for i in chosen.tolist():
-                bank.command_thrust(i, value, now_s)
-            return
-        # ThrusterBank._command for many thrusters at once (no mode switch to handle here).
-        limit = (bank.max_voltage_V if voltage else bank.max_thrust_N)[chosen]
-        bank.last_command_s[chosen] = now_s
-        bank.voltage_mode[chosen] = voltage
-        bank.command[chosen] = value
-        bank.target[chosen] = np.minimum(np.maximum(value, -limit), limit)
-        bank.saturated[chosen] = abs(value) > limit
+        else:
+            super()._apply(command)
 
     # -- ticks: the summary, and the whole snapshot when bags are written -------------------------
 

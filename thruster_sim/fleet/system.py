@@ -48,8 +48,8 @@ from .timing import PhysicsGrid
 from .vehicle_part import VehicleOutputs, VehiclePart
 
 __all__ = ['FAULT_SETTINGS', 'HPU_SETTINGS', 'RUNTIME_SETTINGS', 'FleetSnapshot', 'FleetSystem',
-           'NoHpuError', 'check_hpu_settings', 'check_thruster_settings', 'hpu_defaults',
-           'thruster_context', 'thruster_defaults']
+           'NoHpuError', 'apply_hpu_settings', 'apply_thruster_faults', 'check_hpu_settings',
+           'check_thruster_settings', 'hpu_defaults', 'thruster_context', 'thruster_defaults']
 
 #: The thruster settings the fleet system applies (all may change at run time).
 RUNTIME_SETTINGS = ('cmd_timeout_s', 'max_thrust_N', 'max_thrust_rate_N_per_s', 'control_curve',
@@ -192,9 +192,34 @@ class FleetSnapshot:
 class _Command:
     time_ns: int
     sequence: int
-    kind: str = ''          # 'thrust', 'voltage', 'settings' or 'hpu'
-    index: int = 0
+    kind: str = ''          # 'thrust', 'voltage', 'many thrust', 'many voltage', 'settings', 'hpu'
+    index: Any = 0          # the thruster (an index array for 'many ...')
     value: Any = None
+
+
+def apply_hpu_settings(supply, hpu: int, changes: Mapping[str, Any]) -> None:
+    """Accepted HPU settings (HPU_SETTINGS) onto HPU ``hpu`` of a supplied model, in its units."""
+    for name, value in changes.items():
+        kind, factor = HPU_SETTINGS[name]
+        if kind == 'other_demand':
+            supply.set_other_demand(hpu, float(value) * factor)
+        else:
+            supply.set_hpu_fault(hpu, kind, float(value) * factor)
+
+
+def apply_thruster_faults(supply, position: int, settings: Mapping[str, Any],
+                          values: Mapping[str, Any]) -> None:
+    """Accepted fault settings ``values`` (FAULT_SETTINGS) onto thruster ``position`` of a
+    supplied model whose settings were ``settings``; a stuck spool's mm in metres."""
+    for name, value in values.items():
+        kind, factor = FAULT_SETTINGS.get(name, (None, None))
+        if factor is not None:
+            supply.set_thruster_fault(position, kind, float(value) * factor)
+    if 'fault_spool_stuck' in values or 'fault_spool_position_mm' in values:
+        merged = {**settings, **values}
+        stuck = merged.get('fault_spool_stuck', False)
+        supply.set_thruster_fault(position, 'spool_stuck_m', merged.get(
+            'fault_spool_position_mm', 0.0) * 1e-3 if stuck else math.nan)
 
 
 class FleetSystem:
@@ -320,6 +345,16 @@ class FleetSystem:
         published = max(last_tick, self.time_ns + period)
         return max(min(arrival, published - step), self.time_ns)
 
+    def command_many(self, kind: str, indices: np.ndarray, value: float, time_ns: int) -> None:
+        """One 'thrust' (N) or 'voltage' (V) command to the thrusters ``indices`` from
+        ``time_ns``, as ``command_thrust`` / ``command_voltage`` to each: a non-finite one
+        rejected and counted for each."""
+        value = float(value)
+        if not math.isfinite(value):
+            self.bank.rejected[indices] += 1
+            return
+        self._store(f'many {kind}', indices, value, time_ns)
+
     def command_thrust(self, index: int, thrust_N: float, time_ns: int) -> CommandResult:
         """Ask thruster ``index`` for a thrust (N) from ``time_ns``; saturated there (eq. 12)."""
         return self._command('thrust', index, thrust_N, time_ns)
@@ -406,28 +441,13 @@ class FleetSystem:
 
     def _apply_hpu_settings(self, changes: Mapping[str, Any]) -> None:
         """The one place an accepted HPU setting reaches the model."""
-        for name, value in changes.items():
-            kind, factor = HPU_SETTINGS[name]
-            if kind == 'other_demand':
-                self.supply.set_other_demand(0, float(value) * factor)
-            else:
-                self.supply.set_hpu_fault(0, kind, float(value) * factor)
+        apply_hpu_settings(self.supply, 0, changes)
         self.hpu_settings = {**self.hpu_settings, **changes}
         self._faults_text = None
 
     def _apply_faults(self, index: int, values: Mapping[str, Any]) -> None:
-        supply = self.supply
-        if supply is None:
-            return
-        for name, value in values.items():
-            kind, factor = FAULT_SETTINGS.get(name, (None, None))
-            if factor is not None:
-                supply.set_thruster_fault(index, kind, float(value) * factor)
-        if 'fault_spool_stuck' in values or 'fault_spool_position_mm' in values:
-            settings = {**self.settings[index], **values}
-            stuck = settings.get('fault_spool_stuck', False)
-            supply.set_thruster_fault(index, 'spool_stuck_m', settings.get(
-                'fault_spool_position_mm', 0.0) * 1e-3 if stuck else math.nan)
+        if self.supply is not None:
+            apply_thruster_faults(self.supply, index, self.settings[index], values)
 
     def active_faults(self) -> tuple[str, ...]:
         """The faults in effect now, in words (e.g. 'hfl valve gain loss 40 %')."""
@@ -500,6 +520,9 @@ class FleetSystem:
             self.bank.command_thrust(command.index, command.value, time_s)
         elif command.kind == 'voltage':
             self.bank.command_voltage(command.index, command.value, time_s)
+        elif command.kind in ('many thrust', 'many voltage'):
+            self.bank.command_many(command.index, command.value, time_s,
+                                   command.kind == 'many voltage')
         elif command.kind == 'hpu':
             self._apply_hpu_settings(command.value)
         elif command.kind == 'supply':

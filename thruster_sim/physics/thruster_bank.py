@@ -138,6 +138,22 @@ class ThrusterBank:
         """Drive thruster ``index`` open-loop by voltage; saturated to max_voltage_V (eq. 11)."""
         return self._command(index, voltage_V, now_s, voltage=True)
 
+    def command_many(self, indices: np.ndarray, value: float, now_s: float,
+                     voltage: bool) -> None:
+        """``_command`` of one finite ``value`` (N, or V open loop) to the thrusters ``indices``
+        at once: each saturated to its own limit (eqs. 11-12)."""
+        if not voltage:
+            # Those leaving open loop continue from the thrust their held voltage gives.
+            for i in indices[self.voltage_mode[indices]].tolist():
+                self.desired_thrust_N[i] = float(
+                    self.curves[i].thrust_for_voltage(self.voltage_V[i]))
+        limit = (self.max_voltage_V if voltage else self.max_thrust_N)[indices]
+        self.last_command_s[indices] = now_s
+        self.voltage_mode[indices] = voltage
+        self.command[indices] = value
+        self.target[indices] = np.minimum(np.maximum(value, -limit), limit)
+        self.saturated[indices] = abs(value) > limit
+
     def reject(self, index: int, reason: str) -> CommandResult:
         """Count a command for thruster ``index`` that could not be used at all (``reason``)."""
         self.rejected[index] += 1
