@@ -369,3 +369,48 @@ def test_a_sweep_says_which_recorded_start_settings_it_does_not_sweep(tmp_path, 
                     '-o', str(tmp_path / 'again'), '--fleet-set', 'hpu=true'])
     assert exit_info.value.code == 2
     assert '--fleet-set does not apply to --sweep' in capfd.readouterr().err
+
+
+def test_the_baseline_takes_the_recorded_rates_and_joint_names_as_plain_resim(tmp_path):
+    """A bag whose fleet ran at 2000/50 Hz with hfl's JointState name hfl_prop: the baseline
+    variant's bag is plain resim's, byte for byte, and hfl was commanded through that name."""
+    types = TYPESTORE.types
+
+    def status(node, values):
+        return types['diagnostic_msgs/msg/DiagnosticStatus'](
+            level=0, name=node, message='settings at start', hardware_id='',
+            values=[types['diagnostic_msgs/msg/KeyValue'](key=k, value=v)
+                    for k, v in values.items()])
+    stamp = types['builtin_interfaces/msg/Time'](sec=START_NS // 10**9, nanosec=0)
+    header = types['std_msgs/msg/Header'](stamp=stamp, frame_id='')
+    events = types['diagnostic_msgs/msg/DiagnosticArray'](header=header, status=[
+        status('/thruster_supervisor', {'physics_rate_hz': '2000.0', 'publish_rate_hz': '50.0'}),
+        status('/thruster_hfl', {'joint_name': 'hfl_prop'})])
+    writer = BagWriter(tmp_path / 'joint')
+    writer.open()
+    event_connection = writer.add_connection(
+        '/fault_events', 'diagnostic_msgs/msg/DiagnosticArray', typestore=TYPESTORE)
+    joint_connection = writer.add_connection('/cmd_thrust', 'sensor_msgs/msg/JointState',
+                                             typestore=TYPESTORE)
+    writer.write(event_connection, START_NS, TYPESTORE.serialize_cdr(
+        events, 'diagnostic_msgs/msg/DiagnosticArray'))
+    joint = types['sensor_msgs/msg/JointState'](header=header, name=['hfl_prop'],
+                                                position=np.zeros(0), velocity=np.zeros(0),
+                                                effort=np.array([3000.0]))
+    for k in range(100):
+        writer.write(joint_connection, START_NS + k * 10_000_000,
+                     TYPESTORE.serialize_cdr(joint, 'sensor_msgs/msg/JointState'))
+    writer.close()
+    plain = tmp_path / 'plain'
+    assert resim_main(['resim', str(tmp_path / 'joint'), '-o', str(plain)]) == 0
+    output = sweep(tmp_path, [{'name': 'quantum'}], '--variant-bags', bag=tmp_path / 'joint')
+    expected, got = messages(plain), messages(output / 'quantum')
+    assert sorted(got) == sorted(expected)
+    for topic, rows in expected.items():
+        assert got[topic] == rows, topic
+    # 50 Hz: ticks at 0, 20, ..., 980 ms.
+    assert len(expected['/body_wrench']) == 50
+    rows = summary(output)
+    # hfl alone asked 3000 N from 0 to 0.98 s (49 periods of 20 ms after the first tick).
+    fx = LAYOUT.configuration_matrix()[0, 0] * 3000.0 * 0.98
+    assert float(rows['quantum']['commanded_impulse_Fx']) == pytest.approx(fx, rel=1e-8)
