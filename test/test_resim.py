@@ -13,7 +13,8 @@ from test_replay import (BAG_START_NS, COMMAND, FLOAT64, FULL_SCALE_N, TYPESTORE
                          step_commands, write_bag)
 from thruster_sim.bag.resim_cli import main as resim_main
 from thruster_sim.layout import load_layout
-from thruster_sim.fleet.telemetry import HPU_FIELDS, HYDRAULICS_FIELDS, HYDRAULICS_LABEL, LIMIT_BITS
+from thruster_sim.fleet.telemetry import (HPU_FIELDS, HYDRAULICS_FIELDS, HYDRAULICS_LABEL,
+                                         LIMIT_BITS)
 
 LAYOUT = load_layout('quantum')
 OUTPUT_TOPICS = [f'/thrusters/{name}/{topic}' for name in LAYOUT.names
