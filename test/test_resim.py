@@ -564,7 +564,7 @@ thrusters:
 """
 
 
-def test_the_recorded_layout_and_rates_are_resims_unless_given(tmp_path):
+def test_the_recorded_layout_and_rates_are_resims_unless_given(tmp_path, capfd):
     """A bag whose fleet ran a layout of its own at 2000/50 Hz with thruster telemetry at
     25 Hz: resim writes that layout's topics at those rates; --layout and --publish-rate-hz
     override them."""
@@ -586,8 +586,13 @@ def test_the_recorded_layout_and_rates_are_resims_unless_given(tmp_path):
     assert not any(topic.startswith('/thrusters/vfl') for topic in topics)
     assert max(thrust(m) for _, m in topics['/thrusters/side/thrust_wrench']) > 1000
     # The command line's own: the Quantum (its hfl takes the bag's hfl commands), 100 Hz.
+    capfd.readouterr()
     topics = run(tmp_path, 'quantum', '--layout', 'quantum', '--publish-rate-hz', 100,
                  bag=tmp_path / 'two')
+    warnings = capfd.readouterr().err.strip().splitlines()
+    assert len(warnings) == 3, warnings     # the layout, the rate, then what was written
+    assert '--layout quantum' in warnings[0] and str(layout) in warnings[0]
+    assert '--publish-rate-hz 100' in warnings[1] and '50' in warnings[1]
     assert '/thrusters/side/thrust_wrench' not in topics
     assert len(topics['/body_wrench']) == 200
     assert len(topics['/thrusters/vfl/thrust_wrench']) == 50      # telemetry 25 Hz of 100

@@ -39,8 +39,9 @@ from ..signals import StopSignals
 from .errors import BagError
 from .outputs import FLOAT64, JOINT_STATE, WRENCH_STAMPED, FleetOutputs, bag_qos
 from .reading import BagMessage, BagReader, BagTopic, open_bag, relative_s
-from .resim_options import (PROG, ResimOptions, fleet_hpu_settings, start_settings,
-                            telemetry_every, vehicle, vehicle_part, with_recorded)
+from .resim_options import (OWN_OPTIONS, PROG, ResimOptions, fleet_hpu_settings,
+                            start_settings, telemetry_every, vehicle, vehicle_part,
+                            with_recorded)
 from .writing import BagWriter
 
 __all__ = ['CommandRoute', 'RecordedStart', 'ResimResult', 'Resimulation',
@@ -345,6 +346,20 @@ class Resimulation:
                            stopped, self.resets)
 
 
+def overridden_start(given: ResimOptions, resolved: ResimOptions, recorded: dict) -> list[str]:
+    """Why the outputs will not be the bag's own: each recorded layout or rate the command
+    line changed (``given`` the options as given, ``resolved`` with the recorded ones)."""
+    texts = []
+    for name, option in OWN_OPTIONS.items():
+        if getattr(given, name) is None or name not in recorded:
+            continue
+        value = getattr(resolved, name)
+        if value != recorded[name]:
+            texts.append(f"{option} {value}: the bag's fleet ran with {name} {recorded[name]}; "
+                         f"its recorded outputs are not reproduced")
+    return texts
+
+
 def _start_text(start: dict) -> str:
     """The start-up settings in words, for an error: 'hpu true, vehicle false'."""
     shown = {k: v for k, v in start.items() if k in ('hpu', 'vehicle')}
@@ -391,7 +406,10 @@ def resimulate(options: ResimOptions, stop: StopSignals | None = None,
     typestore = get_typestore(Stores.ROS2_JAZZY)
     with open_bag(options.bag) as bag:
         recorded = recorded_start(bag, options.namespace, typestore)
+        given = options
         options = with_recorded(options, recorded.fleet)
+        for text in overridden_start(given, options, recorded.fleet):
+            (logger or ConsoleLogger(PROG)).warning(text)
         layout, settings = vehicle(options)
         routes, window = bag_commands_in_window(bag, layout, options, typestore)
         start = start_settings(recorded.fleet, options)
