@@ -414,3 +414,33 @@ def test_the_baseline_takes_the_recorded_rates_and_joint_names_as_plain_resim(tm
     # hfl alone asked 3000 N from 0 to 0.98 s (49 periods of 20 ms after the first tick).
     fx = LAYOUT.configuration_matrix()[0, 0] * 3000.0 * 0.98
     assert float(rows['quantum']['commanded_impulse_Fx']) == pytest.approx(fx, rel=1e-8)
+
+
+def test_a_command_to_every_variant_is_the_fleets_command_to_each():
+    """ThrusterBank.command_many (the sweep's commands) against its command_thrust and
+    command_voltage thruster by thruster: the same state, through an open-loop voltage and
+    back to thrust, saturated where the limits say."""
+    from thruster_sim.physics.control_curve import curve_for
+    from thruster_sim.physics.thruster_bank import ThrusterBank
+    parameters = [m.parameters for m in LAYOUT.thrusters]
+
+    def bank():
+        return ThrusterBank(parameters, [curve_for(p, 'refit') for p in parameters])
+    many, each = bank(), bank()
+    chosen = np.array([0, 2, 5])
+    fields = ('command', 'target', 'saturated', 'voltage_mode', 'last_command_s',
+              'desired_thrust_N')
+    saturated = []
+    for t_s, kind, value in ((0.0, 'voltage', 4.0), (0.2, 'thrust', 9000.0),
+                             (0.4, 'thrust', -1500.0)):
+        many.command_many(chosen, value, t_s, kind == 'voltage')
+        for i in chosen.tolist():
+            (each.command_voltage if kind == 'voltage' else each.command_thrust)(i, value, t_s)
+        for one in (many, each):
+            one.advance(t_s, 200)      # 0.2 s of physics steps between the commands
+        for name in fields:
+            assert np.array_equal(getattr(many, name), getattr(each, name)), (t_s, name)
+        saturated.append(many.saturated[chosen].tolist())
+    # 9000 N is beyond both types' limits (6000 N, 4750 N); 4 V and -1500 N are within them.
+    assert saturated == [[False] * 3, [True] * 3, [False] * 3]
+    assert np.all(many.desired_thrust_N[chosen] < 0)
