@@ -24,6 +24,7 @@ from .resim_options import FLEET_SET_SETTINGS, PROG, ResimOptions
 
 __all__ = ['bag_directory', 'main', 'parse_options', 'stopped_prefix']
 
+_START_NAMES = [name for name in FLEET_SET_SETTINGS if name not in HPU_SETTINGS]
 _EPILOG = f"""\
 what-if overrides (applied in this order; patterns are shell globs):
   --param TYPE.FIELD=VALUE   a thruster type parameter (config/thrusters/TYPE.yaml), e.g.
@@ -48,10 +49,11 @@ the fleet's start-up settings (--fleet-set SETTING=VALUE, after those the bag re
                              (odom and accel written; reset_vehicle events repeated)
   --fleet-set hpu_pump_flow_loss_pct=60   an HPU setting from the start (the bag's recorded
                              HPU events still act after it, at their times)
-  settings: {', '.join(FLEET_SET_SETTINGS[:4])},
-            {', '.join(FLEET_SET_SETTINGS[4:8])},
-            {', '.join(FLEET_SET_SETTINGS[8:])}
-  HPU settings: {', '.join(HPU_SETTINGS)}
+  settings: {', '.join(_START_NAMES[:4])},
+            {', '.join(_START_NAMES[4:8])},
+            {', '.join(_START_NAMES[8:])}
+  the HPU's: {', '.join(list(HPU_SETTINGS)[:2])},
+             {', '.join(list(HPU_SETTINGS)[2:])}
 the layout and the rates: --layout, --physics-rate-hz and --publish-rate-hz default to those
   the bag's fleet recorded at its start (a bag without them: quantum, 1000 Hz, 100 Hz), and
   its thrusters' JointState names and frames and thruster_telemetry_rate_hz are the recorded.
