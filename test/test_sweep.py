@@ -1,7 +1,7 @@
 """resim --sweep: many what-if variants of a recorded run in one fleet system (no rclpy).
 
-Independent numbers: plain ``resim`` of the same bag (its bag, byte for byte), the rate-limit
-ramp of eq. (15) in closed form for the commanded impulse, the pump's flows (210 vs 150
+Independent numbers: plain ``resim`` of the same bag (its bag, byte for byte), the bag's
+commands held, in closed form, for the commanded impulse, the pump's flows (210 vs 150
 L/min), a thruster that is off delivering nothing, and rclpy made unimportable.
 """
 
@@ -110,25 +110,32 @@ def test_a_smaller_pump_delivers_less_impulse_on_a_saturating_bag(tmp_path, satu
     output = sweep(tmp_path, [{'name': 'quantum_210'},
                               {'name': 'pump_150', 'hpu': {'pump_max_flow_m3_per_s':
                                                            150 / 60000}},
-                              {'name': 'paper', 'hpu': {'ideal': True}}], bag=saturating)
+                              {'name': 'paper', 'hpu': {'ideal': True}},
+                              {'name': 'limit_3000', 'set': ['*.max_thrust_N=3000']}],
+                   bag=saturating)
     rows = summary(output)
-    assert set(rows) == {'quantum_210', 'pump_150', 'paper'}
+    assert set(rows) == {'quantum_210', 'pump_150', 'paper', 'limit_3000'}
     fx = {name: float(row['delivered_impulse_Fx']) for name, row in rows.items()}
     fz = {name: float(row['delivered_impulse_Fz']) for name, row in rows.items()}
     assert fx['pump_150'] < 0.9 * fx['quantum_210'] < 0.9 * fx['paper']
     assert abs(fz['pump_150']) < 0.9 * abs(fz['quantum_210']) < 0.9 * abs(fz['paper'])
-    for name in rows:   # the same commands: the same commanded impulse
-        assert float(rows[name]['commanded_impulse_Fx']) == pytest.approx(
-            float(rows['paper']['commanded_impulse_Fx']), rel=1e-12)
-    # Commanded: each thruster ramps at its eq. (15) rate to its limit from 0.2 s and holds
-    # to 2.0 s (the last tick): impulse T (1.8 s - T / (2 r)), summed through B.
+    for name in rows:   # the same commands: the same commanded impulse, whatever the limit
+        for dof in ('Fx', 'Fz'):
+            assert float(rows[name][f'commanded_impulse_{dof}']) == pytest.approx(
+                float(rows['paper'][f'commanded_impulse_{dof}']), rel=1e-12)
+    # Commanded: the bag's commands, each thruster's full thrust T in force from the period
+    # after 0.2 s to the last tick, 1.99 s (the bag's last command; 100 Hz commands are well
+    # within cmd_timeout_s): 179 periods of 10 ms, impulse T 1.79 s, through B.
     B = LAYOUT.configuration_matrix()
-    limits = [m.parameters.constraints for m in LAYOUT.thrusters]
-    per_thruster = np.array([c.max_thrust_N * (1.8 - c.max_thrust_N
-                                               / (2 * c.max_thrust_rate_N_per_s))
-                             for c in limits])
-    assert float(rows['paper']['commanded_impulse_Fx']) == pytest.approx(
-        (B @ per_thruster)[0], rel=0.01)
+    per_thruster = np.array([m.parameters.constraints.max_thrust_N * 1.79
+                             for m in LAYOUT.thrusters])
+    for dof in ('Fx', 'Fz'):
+        assert float(rows['paper'][f'commanded_impulse_{dof}']) == pytest.approx(
+            (B @ per_thruster)[('Fx', 'Fy', 'Fz').index(dof)], rel=1e-8)
+    # The lower limit shows as a shortfall: each thruster gives at most 3000 N of more asked.
+    delivered_fx = float(rows['limit_3000']['delivered_impulse_Fx'])
+    assert delivered_fx <= np.abs(B[0]) @ np.full(8, 3000.0 * 1.79)
+    assert delivered_fx < 0.8 * float(rows['limit_3000']['commanded_impulse_Fx'])
     # The HPU saturates and sags, more with the smaller pump; the paper's supply never does.
     assert float(rows['pump_150']['hpu_saturated_s']) > 1.0
     assert float(rows['paper']['hpu_saturated_s']) == 0.0
@@ -150,9 +157,12 @@ def test_faults_and_settings_of_a_variant_act_on_it_alone(tmp_path, saturating):
     assert float(rows['paper']['max_tracking_error_N_hfl']) < 0.6 * top   # the lag of the ramp
     assert float(rows['hfl_off']['delivered_impulse_Fx']) < float(
         rows['paper']['delivered_impulse_Fx'])
-    # max_thrust_N 3000: hfl's commanded share of the surge impulse shrinks, the others not.
-    assert float(rows['hfl_3000']['commanded_impulse_Fx']) < float(
-        rows['paper']['commanded_impulse_Fx'])
+    # max_thrust_N 3000: the same commands, so the same commanded impulse; hfl delivers less
+    # of it, the others the same.
+    assert float(rows['hfl_3000']['commanded_impulse_Fx']) == pytest.approx(
+        float(rows['paper']['commanded_impulse_Fx']), rel=1e-12)
+    assert float(rows['hfl_3000']['delivered_impulse_Fx']) < float(
+        rows['paper']['delivered_impulse_Fx'])
     assert float(rows['hfl_3000']['max_tracking_error_N_hfr']) == pytest.approx(
         float(rows['paper']['max_tracking_error_N_hfr']), rel=1e-12)
 
@@ -359,3 +369,78 @@ def test_a_sweep_says_which_recorded_start_settings_it_does_not_sweep(tmp_path, 
                     '-o', str(tmp_path / 'again'), '--fleet-set', 'hpu=true'])
     assert exit_info.value.code == 2
     assert '--fleet-set does not apply to --sweep' in capfd.readouterr().err
+
+
+def test_the_baseline_takes_the_recorded_rates_and_joint_names_as_plain_resim(tmp_path):
+    """A bag whose fleet ran at 2000/50 Hz with hfl's JointState name hfl_prop: the baseline
+    variant's bag is plain resim's, byte for byte, and hfl was commanded through that name."""
+    types = TYPESTORE.types
+
+    def status(node, values):
+        return types['diagnostic_msgs/msg/DiagnosticStatus'](
+            level=0, name=node, message='settings at start', hardware_id='',
+            values=[types['diagnostic_msgs/msg/KeyValue'](key=k, value=v)
+                    for k, v in values.items()])
+    stamp = types['builtin_interfaces/msg/Time'](sec=START_NS // 10**9, nanosec=0)
+    header = types['std_msgs/msg/Header'](stamp=stamp, frame_id='')
+    events = types['diagnostic_msgs/msg/DiagnosticArray'](header=header, status=[
+        status('/thruster_supervisor', {'physics_rate_hz': '2000.0', 'publish_rate_hz': '50.0'}),
+        status('/thruster_hfl', {'joint_name': 'hfl_prop'})])
+    writer = BagWriter(tmp_path / 'joint')
+    writer.open()
+    event_connection = writer.add_connection(
+        '/fault_events', 'diagnostic_msgs/msg/DiagnosticArray', typestore=TYPESTORE)
+    joint_connection = writer.add_connection('/cmd_thrust', 'sensor_msgs/msg/JointState',
+                                             typestore=TYPESTORE)
+    writer.write(event_connection, START_NS, TYPESTORE.serialize_cdr(
+        events, 'diagnostic_msgs/msg/DiagnosticArray'))
+    joint = types['sensor_msgs/msg/JointState'](header=header, name=['hfl_prop'],
+                                                position=np.zeros(0), velocity=np.zeros(0),
+                                                effort=np.array([3000.0]))
+    for k in range(100):
+        writer.write(joint_connection, START_NS + k * 10_000_000,
+                     TYPESTORE.serialize_cdr(joint, 'sensor_msgs/msg/JointState'))
+    writer.close()
+    plain = tmp_path / 'plain'
+    assert resim_main(['resim', str(tmp_path / 'joint'), '-o', str(plain)]) == 0
+    output = sweep(tmp_path, [{'name': 'quantum'}], '--variant-bags', bag=tmp_path / 'joint')
+    expected, got = messages(plain), messages(output / 'quantum')
+    assert sorted(got) == sorted(expected)
+    for topic, rows in expected.items():
+        assert got[topic] == rows, topic
+    # 50 Hz: ticks at 0, 20, ..., 980 ms.
+    assert len(expected['/body_wrench']) == 50
+    rows = summary(output)
+    # hfl alone asked 3000 N from 0 to 0.98 s (49 periods of 20 ms after the first tick).
+    fx = LAYOUT.configuration_matrix()[0, 0] * 3000.0 * 0.98
+    assert float(rows['quantum']['commanded_impulse_Fx']) == pytest.approx(fx, rel=1e-8)
+
+
+def test_a_command_to_every_variant_is_the_fleets_command_to_each():
+    """ThrusterBank.command_many (the sweep's commands) against its command_thrust and
+    command_voltage thruster by thruster: the same state, through an open-loop voltage and
+    back to thrust, saturated where the limits say."""
+    from thruster_sim.physics.control_curve import curve_for
+    from thruster_sim.physics.thruster_bank import ThrusterBank
+    parameters = [m.parameters for m in LAYOUT.thrusters]
+
+    def bank():
+        return ThrusterBank(parameters, [curve_for(p, 'refit') for p in parameters])
+    many, each = bank(), bank()
+    chosen = np.array([0, 2, 5])
+    fields = ('command', 'target', 'saturated', 'voltage_mode', 'last_command_s',
+              'desired_thrust_N')
+    saturated = []
+    for t_s, kind, value in ((0.0, 'voltage', 4.0), (0.2, 'thrust', 9000.0),
+                             (0.4, 'thrust', -1500.0)):
+        many.command_many(chosen, value, t_s, kind == 'voltage')
+        for i in chosen.tolist():
+            (each.command_voltage if kind == 'voltage' else each.command_thrust)(i, value, t_s)
+        for one in (many, each):
+            one.advance(t_s, 200)      # 0.2 s of physics steps between the commands
+        for name in fields:
+            assert np.array_equal(getattr(many, name), getattr(each, name)), (t_s, name)
+        saturated.append(many.saturated[chosen].tolist())
+    # 9000 N is beyond both types' limits (6000 N, 4750 N); 4 V and -1500 N are within them.
+    assert saturated == [[False] * 3, [True] * 3, [False] * 3]
+    assert np.all(many.desired_thrust_N[chosen] < 0)

@@ -50,8 +50,8 @@ import yaml
 from rosbags.typesys import Stores, get_typestore
 
 from ..fleet.events import EVENT_MESSAGE, event_changes
-from ..fleet.system import FAULT_SETTINGS, HPU_SETTINGS, FleetSnapshot, FleetSystem, \
-    check_hpu_settings, check_thruster_settings
+from ..fleet.system import FAULT_SETTINGS, FleetSnapshot, FleetSystem, apply_hpu_settings, \
+    apply_thruster_faults, check_hpu_settings, check_thruster_settings
 from ..fleet.timing import PhysicsGrid
 from ..layout import VehicleLayout
 from ..physics.control_curve import curve_for
@@ -63,7 +63,8 @@ from ..signals import StopSignals
 from .errors import BagError
 from .outputs import FleetOutputs
 from .reading import BagReader, open_bag, relative_s
-from .resim_options import ResimOptions, _apply_type_parameters, thruster_settings, vehicle
+from .resim_options import (ResimOptions, _apply_type_parameters, start_settings,
+                            telemetry_every, thruster_settings, vehicle, with_recorded)
 from .writing import BagWriter
 
 __all__ = ['DOF', 'SUMMARY_FIXED', 'SweepFleet', 'SweepResult', 'SweepVariant', 'load_sweep',
@@ -337,14 +338,17 @@ class SweepFleet(FleetSystem):
 
     def __init__(self, variants: Sequence[SweepVariant], physics_rate_hz: float,
                  publish_rate_hz: float, origin_ns: int, keep_snapshots: bool = False,
-                 compiled: bool | None = None, recorded_faults: bool = False) -> None:
+                 compiled: bool | None = None, recorded_faults: bool = False,
+                 joint_names: Sequence[str] | None = None) -> None:
         """Build the replicated fleet and the variants' HPUs, faults applied.
 
         ``recorded_faults``: the bag has settings events, which may hold faults: every
         variant is then fed by the HPU model (the paper's supply as an ideal HPU), which
-        takes faults.
+        takes faults.  ``joint_names[k]``: the layout's thruster k in JointState commands
+        (default ``<name>_joint``).
         """
         base = variants[0].layout
+        joints = list(joint_names or [f'{name}_joint' for name in base.names])
         self.base_layout, self.variants = base, list(variants)
         n = self.per_variant = len(base.thrusters)
         mounts, settings = [], []
@@ -356,8 +360,8 @@ class SweepFleet(FleetSystem):
         # The fleet's own HPU would feed all replicas from one pump: each variant has its
         # own here (the bank steps _SweepModel).
         super().__init__(layout, settings, physics_rate_hz, publish_rate_hz, origin_ns,
-                         joint_names=[f'{m.name}_joint' for v in variants
-                                      for m in v.layout.thrusters], hpu=False)
+                         joint_names=[f'{v.name}/{joint}' for v in variants
+                                      for joint in joints], hpu=False)
         own_model = [v.own_model and not recorded_faults for v in variants]
         own = np.repeat(own_model, n)
         fed = [v for v, o in zip(variants, own_model) if not o]
@@ -374,7 +378,7 @@ class SweepFleet(FleetSystem):
         self.replicas = np.arange(len(variants))[:, None] * n + np.arange(n)   # V x n
         self.keep_snapshots = keep_snapshots
         self.configuration = base.configuration_matrix()
-        self._base_aliases = [(f'{m.name}_joint', m.name) for m in base.thrusters]
+        self._base_aliases = list(zip(joints, base.names))
         v_count = len(variants)
         self.commanded_impulse = np.zeros((v_count, 6))
         self.delivered_impulse = np.zeros((v_count, 6))
@@ -402,11 +406,7 @@ class SweepFleet(FleetSystem):
 
     def command_all(self, kind: str, index: int, value: float, time_ns: int) -> None:
         """Thruster ``index`` of the layout, in every variant: 'thrust' (N) or 'voltage' (V)."""
-        value = float(value)
-        if not math.isfinite(value):
-            self.bank.rejected[self.replicas[:, index]] += 1
-            return
-        self._store(f'all {kind}', index, value, time_ns)
+        self.command_many(kind, self.replicas[:, index], value, time_ns)
 
     def command_joint_states_all(self, names: Sequence[str], efforts: Sequence[float],
                                  time_ns: int) -> None:
@@ -449,49 +449,19 @@ class SweepFleet(FleetSystem):
         fed, n = self.bank.model.fed, self.per_variant
         if command.kind == 'all hpu':
             for g in range(fed.groups):
-                for name, value in command.value.items():
-                    kind, factor = HPU_SETTINGS[name]
-                    if kind == 'other_demand':
-                        fed.set_other_demand(g, float(value) * factor)
-                    else:
-                        fed.set_hpu_fault(g, kind, float(value) * factor)
+                apply_hpu_settings(fed, g, command.value)
             return
         values = command.value
         for v, replica in enumerate(self.replicas[:, command.index].tolist()):
             position = int(self.group_of[v]) * n + command.index
-            for name, value in values.items():
-                kind, factor = FAULT_SETTINGS[name]
-                if factor is not None:
-                    fed.set_thruster_fault(position, kind, float(value) * factor)
-            settings = {**self.settings[replica], **values}
-            if 'fault_spool_stuck' in values or 'fault_spool_position_mm' in values:
-                stuck = settings.get('fault_spool_stuck', False)
-                fed.set_thruster_fault(position, 'spool_stuck_m', settings.get(
-                    'fault_spool_position_mm', 0.0) * 1e-3 if stuck else math.nan)
-            self.settings[replica] = settings
+            apply_thruster_faults(fed, position, self.settings[replica], values)
+            self.settings[replica] = {**self.settings[replica], **values}
 
     def _apply(self, command) -> None:
-        if not command.kind.startswith('all '):
-            super()._apply(command)
-            return
         if command.kind in ('all hpu', 'all faults'):
             self._apply_recorded(command)
-            return
-        voltage = command.kind == 'all voltage'
-        chosen = self.replicas[:, command.index]
-        bank, now_s, value = self.bank, command.time_ns * 1e-9, command.value
-        if not voltage and bank.voltage_mode[chosen].any():
-            # From open loop back to thrust: the bank's own rule, thruster by thruster.
-            for i in chosen.tolist():
-                bank.command_thrust(i, value, now_s)
-            return
-        # ThrusterBank._command for many thrusters at once (no mode switch to handle here).
-        limit = (bank.max_voltage_V if voltage else bank.max_thrust_N)[chosen]
-        bank.last_command_s[chosen] = now_s
-        bank.voltage_mode[chosen] = voltage
-        bank.command[chosen] = value
-        bank.target[chosen] = np.minimum(np.maximum(value, -limit), limit)
-        bank.saturated[chosen] = abs(value) > limit
+        else:
+            super()._apply(command)
 
     # -- ticks: the summary, and the whole snapshot when bags are written -------------------------
 
@@ -507,8 +477,13 @@ class SweepFleet(FleetSystem):
         model = self.bank.model
         thrust, supply_Pa, saturated = model.observe(self.bank.state)
         thrust = thrust.reshape(v_count, n)
-        desired = self.bank.desired_thrust_N.reshape(v_count, n)
-        self.commanded_impulse += desired @ self.configuration.T * period_s
+        bank = self.bank
+        desired = bank.desired_thrust_N.reshape(v_count, n)
+        # Commanded: the bag's thrust commands as the fleet holds them (the watchdog zeroes
+        # one older than cmd_timeout_s), before any variant's saturation or rate limit, as
+        # report's "asked"; a thruster driven by voltage is asked its desired thrust.
+        asked = np.where(bank.voltage_mode, bank.desired_thrust_N, bank.command)
+        self.commanded_impulse += asked.reshape(v_count, n) @ self.configuration.T * period_s
         self.delivered_impulse += thrust @ self.configuration.T * period_s
         np.maximum(self.max_tracking_error_N, np.abs(desired - thrust),
                    out=self.max_tracking_error_N)
@@ -574,7 +549,7 @@ class SweepResult:
 
 
 def _variant_writers(variants, system: SweepFleet, directory: Path, bag: BagReader, routes,
-                     options: ResimOptions, typestore):
+                     options: ResimOptions, typestore, recorded, telemetry: int):
     from .resim import _copy_connection
     writers = []
     for variant in variants:
@@ -583,8 +558,11 @@ def _variant_writers(variants, system: SweepFleet, directory: Path, bag: BagRead
         commands = {name: _copy_connection(writer, bag.topics[name], typestore)
                     for name in routes}
         outputs = FleetOutputs(writer, typestore, variant.layout, options.namespace,
-                               [f'{m.name}_joint' for m in variant.layout.thrusters],
-                               hpu=system.has_hpu(len(writers)))
+                               recorded.joint_names(variant.layout),
+                               hpu=system.has_hpu(len(writers)),
+                               frame_ids=recorded.frame_ids(variant.layout),
+                               telemetry_every=telemetry,
+                               telemetry_grid=(system.origin_ns, system.grid.period_ns))
         writers.append((writer, commands, outputs))
     return writers
 
@@ -595,31 +573,37 @@ def run_sweep(options: ResimOptions, sweep_file: Path, variant_bags: bool = Fals
 
     Raises ValueError for a bad sweep file, BagError for a bad bag or output directory.
     """
-    from .resim import bag_commands_in_window, grid_origin, recorded_start_settings
-    variants = load_sweep(sweep_file, options)
+    from .resim import bag_commands_in_window, grid_origin, recorded_start
     directory = options.output
     if directory.exists():
         raise BagError(f'{directory} exists already; resim --sweep writes a new directory')
     typestore = get_typestore(Stores.ROS2_JAZZY)
     wall_start = time.perf_counter()
     with open_bag(options.bag) as bag:
+        bag_start = recorded_start(bag, options.namespace, typestore)
+        options = with_recorded(options, bag_start.fleet)
+        variants = load_sweep(sweep_file, options)
         routes, window = bag_commands_in_window(bag, variants[0].layout, options, typestore)
         grid = PhysicsGrid.from_rates(options.physics_rate_hz, options.publish_rate_hz)
         origin = grid_origin(bag, variants[0].layout, options.namespace, grid.period_ns,
                              window.start_ns, typestore)
         recorded = any(route.kind == 'settings' for route in routes.values())
-        start = recorded_start_settings(bag, routes, typestore)
+        start = start_settings(bag_start.fleet, options)
+        telemetry = telemetry_every(start['thruster_telemetry_rate_hz'],
+                                    options.publish_rate_hz)
         # The variants are thrusters and HPUs: a vehicle, or an ideal supply the bag's
         # fleet had (variants choose theirs with hpu: {ideal: true}), is said, not swept.
         not_swept = tuple(f'{name} {str(value).lower()}' for name, value in start.items()
                           if (name, value) in (('vehicle', True), ('hpu', False)))
         system = SweepFleet(variants, options.physics_rate_hz, options.publish_rate_hz,
                             origin, keep_snapshots=variant_bags, compiled=compiled,
-                            recorded_faults=recorded)
+                            recorded_faults=recorded,
+                            joint_names=bag_start.joint_names(variants[0].layout))
         system.summary_from_ns = window.start_ns
         directory.mkdir(parents=True)
         writers = (_variant_writers(variants, system, directory, bag, routes, options,
-                                    typestore) if variant_bags else [])
+                                    typestore, bag_start, telemetry)
+                   if variant_bags else [])
         start_ns = window.start_ns
         stop_ns = window.stop_ns + (options.duration_s is not None)
         last_tick = [None]
