@@ -57,3 +57,10 @@ set +u
 # shellcheck disable=SC1091
 . install/setup.bash
 set -u
+
+# Compile the numba kernels into the caches of the installed package (what the executables
+# run; from outside the source tree) and of the source tree (what in-process tests import).
+# Otherwise the first fleet with the HPU or the vehicle spends ~30 s of CPU compiling before
+# it publishes, more on a busy machine. Cached: a second run takes about a second.
+(cd / && python "$ROOT/scripts/warm_kernels.py") || echo "setup: warm_kernels.py failed" >&2
+python scripts/warm_kernels.py || echo "setup: warm_kernels.py failed" >&2

@@ -16,6 +16,7 @@ through ``os.environ``.
 import fcntl
 import os
 import sys
+import warnings
 from pathlib import Path
 
 #: Domains a test session picks from: none of 31-37 (engineers' own), 42 (the demo's),
@@ -135,6 +136,17 @@ def ros():
     rclpy.init()
     yield
     rclpy.try_shutdown()
+
+
+@pytest.fixture(autouse=True)
+def no_process_outlives_its_test():
+    """Kill what a test started and did not stop (it failed first): a fleet left running
+    would publish into every test after it, in the same domain."""
+    yield
+    rosutil = sys.modules.get('rosutil')
+    for process in list(rosutil.Process.running) if rosutil else ():
+        process.kill()
+        warnings.warn(f'{process.log.name}: still running after its test, killed')
 
 
 @pytest.fixture

@@ -24,6 +24,10 @@ from installed import executable
 class Process:
     """An installed executable of the package running as its own process."""
 
+    #: Started and not stopped yet; what a test leaves here (it failed before its ``stop``)
+    #: is killed after it (conftest), so that it cannot publish into the tests that follow.
+    running: set[Process] = set()
+
     def __init__(self, name: str, *ros_args: str, log_dir: Path) -> None:
         args = [str(executable(name))]
         if ros_args:
@@ -32,6 +36,7 @@ class Process:
         self._stream = self.log.open('w')
         self.popen = subprocess.Popen(args, stdout=self._stream, stderr=subprocess.STDOUT,
                                       env=os.environ.copy())
+        Process.running.add(self)
 
     def stop(self, sig=signal.SIGINT, timeout: float = 10.0) -> int:
         """Send ``sig`` and return the exit status."""
@@ -45,6 +50,15 @@ class Process:
             raise AssertionError(f'{self.log.name} did not stop on {sig!r}: {self.output()}')
         finally:
             self._stream.close()
+            Process.running.discard(self)
+
+    def kill(self) -> None:
+        """End the process at once (SIGKILL) if it still runs."""
+        if self.popen.poll() is None:
+            self.popen.kill()
+        self.popen.wait()
+        self._stream.close()
+        Process.running.discard(self)
 
     def output(self) -> str:
         """Everything the process printed so far."""

@@ -75,7 +75,7 @@ def test_the_example_controller_reaches_and_holds_the_setpoint(probe, tmp_path, 
                     '-p', 'thruster_telemetry_rate_hz:=10', *failure, log_dir=tmp_path)
     # The fleet holds /clock at 0 until a controller is there, publishing it: once it has
     # reached the probe, the fleet has matched the probe's subscriptions, odom among them.
-    probe.wait_for('/clock', 1, timeout=60)
+    probe.wait_for('/clock', 1, timeout=120)
     controller = Process('controller', '-p', 'use_sim_time:=true',
                          '-p', f'setpoint_x_m:={SETPOINT[0]}',
                          '-p', f'setpoint_y_m:={SETPOINT[1]}',
