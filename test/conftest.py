@@ -141,10 +141,13 @@ def ros():
 @pytest.fixture(autouse=True)
 def no_process_outlives_its_test():
     """Kill what a test started and did not stop (it failed first): a fleet left running
-    would publish into every test after it, in the same domain."""
+    would publish into every test after it, in the same domain.  Processes of wider-scoped
+    fixtures (started before this fixture) are theirs to stop."""
+    rosutil = sys.modules.get('rosutil')
+    before = set(rosutil.Process.running) if rosutil else set()
     yield
     rosutil = sys.modules.get('rosutil')
-    for process in list(rosutil.Process.running) if rosutil else ():
+    for process in (rosutil.Process.running - before) if rosutil else ():
         process.kill()
         warnings.warn(f'{process.log.name}: still running after its test, killed')
 
