@@ -17,7 +17,8 @@ supply-pressure clamp (solving steps 6 and 9) at every stage.
 docs/HPU.md): HPU by HPU, step by step, its thrusters and its supply line in the same Heun
 stages, K_Q scaled by the four-quadrant factor at each thruster's advance speed;
 ``SuppliedThrusterModel`` calls it through ``supplied_kernel`` and keeps the numpy
-reference of it.  Every loop takes one Heun stage of a thruster from ``_heun_stage``.
+reference of it; ``vehicle.coupling`` calls it once a vehicle step, with the thrusts and
+torques of eqs. (6)-(7) summed for the vehicle's mean wrench.  Every loop takes one Heun stage of a thruster from ``_heun_stage``.
 """
 
 from __future__ import annotations
@@ -235,7 +236,8 @@ _INFLOW = 32
 
 
 def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h, table,
-                   four_quadrant):  # pragma: no cover - compiled
+                   four_quadrant, loads, sums, thrust_table,
+                   accumulate):  # pragma: no cover - compiled
     """Advance thrusters and their HPUs together in place, group by group (hpu.py, eqs. 1-6).
 
     ``tarr`` stacks COEFFICIENTS, THRUSTER_SUPPLY_COEFFICIENTS, THRUSTER_CONTROLS, the
@@ -246,11 +248,14 @@ def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index,
     thruster's advance speed V_A, held for the call; ``table`` is the propeller's
     ``scale_table('torque')``: with ``four_quadrant``, K_Q of eq. (6) is scaled by
     K_Q(J)/K_Q(0) at each stage's shaft speed; without, by nothing (the constant
-    coefficients).
+    coefficients).  With ``accumulate``, each thruster's thrust and propeller torque at
+    each step's start (eqs. 6-7: ``loads`` rows 0 and 1 times omega |omega|, with
+    four_quadrant scaled by ``thrust_table``'s and ``table``'s K(J)/K(0)) are added to
+    ``sums`` (2N: thrusts, then torques); without, those three are not read.
     """
     # Rows are indexed in place, without views: numba counts references to every view it
     # makes, an atomic operation each, which would cost more than a fleet of eight's step.
-    groups = ps_arr.shape[0]
+    groups, count = ps_arr.shape[0], x.shape[0]
     half_h = 0.5 * h
     for g in range(groups):
         start, end = index[g], index[g + 1]
@@ -297,7 +302,17 @@ def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index,
                     sgi = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
                     load = abs(wi) * tarr[_A_Q, i]
                     if four_quadrant:
-                        load = load * _quadrant_scale(wi, tarr[_INFLOW, i], table, i)
+                        torque_scale = _quadrant_scale(wi, tarr[_INFLOW, i], table, i)
+                        load = load * torque_scale
+                        if accumulate:
+                            wa = wi * abs(wi)
+                            sums[i] += loads[0, i] * wa * _quadrant_scale(
+                                wi, tarr[_INFLOW, i], thrust_table, i)
+                            sums[count + i] += loads[1, i] * wa * torque_scale
+                    elif accumulate:
+                        wa = wi * abs(wi)
+                        sums[i] += loads[0, i] * wa
+                        sums[count + i] += loads[1, i] * wa
                     q, k1p, k1w = _heun_stage(tarr[_KQ, i] * xi * r, tarr[_KC, i] * pi * ri, pi,
                                               wi, ps, tarr[_G_QMAX, i], tarr[_G_DM, i],
                                               tarr[_CIC, i], tarr[_AP, i], tarr[_A_B, i], load,
@@ -391,7 +406,7 @@ def _coupled_loop(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, 
         if table[2, i] != 1.0 or table[3, i] != 1.0:
             four_quadrant = True
     _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h, table,
-                   four_quadrant)
+                   four_quadrant, tarr, x, table, False)
 
 
 #: Entries of the header ``_supplied_call``'s ``index`` starts with, before ``_coupled_steps``'s.
@@ -422,7 +437,8 @@ def _supplied_call(x, p, w, ps, qc, voltages, repeat, h, data,
     tarr = data[:thruster_size].reshape((thruster_size // count, count))
     harr = data[thruster_size:].reshape((HPU_ROWS, groups))
     _coupled_steps(x, p, w, ps, qc, voltages.reshape((voltages.shape[0] // count, count)),
-                   repeat, tarr, harr, index[2:], h, tarr[index[0]:], index[1] != 0)
+                   repeat, tarr, harr, index[2:], h, tarr[index[0]:], index[1] != 0, tarr, x,
+                   tarr, False)
     return True
 
 
@@ -456,8 +472,8 @@ def _compile_coupled():
     arguments = (vector, vector, vector, vector, vector, matrix, numba.int64, matrix, matrix,
                  index, numba.float64, matrix)
     # The entries call the steps by their global name: numba resolves it to the compiled one.
-    steps = numba.njit(numba.void(*arguments, numba.boolean), cache=True,
-                       nogil=True)(_coupled_steps)
+    steps = numba.njit(numba.void(*arguments, numba.boolean, matrix, vector, matrix,
+                                  numba.boolean), cache=True, nogil=True)(_coupled_steps)
     globals()['_coupled_steps'] = steps
     legacy = numba.njit(numba.void(*arguments), cache=True, nogil=True)(_coupled_loop)
     call = numba.njit(numba.boolean(vector, vector, vector, vector, vector, vector, numba.int64,

@@ -8,9 +8,9 @@ and the vehicle feels the mean over its physics steps of the thrusters' body wre
 6-7 at each physics step's start).  In Python that costs about 100 us a physics step in
 small-array calls; this loop does the same arithmetic in well under one.  Used without a
 water current (``nu_r = nu``); with one the reference runs.  ``supplied_step`` is the same
-with the thrusters fed by the HPU (``physics.hpu.SuppliedThrusterModel``): each physics step
-runs the thrusters and the supply line through ``physics.kernel``'s coupled loop at the held
-V_A.  Both loops keep the vehicle step in progress between calls in ``work`` (below): a call
+with the thrusters fed by the HPU (``physics.hpu.SuppliedThrusterModel``): each vehicle step
+runs the thrusters and the supply line through ``physics.kernel``'s coupled steps at the held
+V_A, which sum the thrusts and torques of its physics steps.  Both loops keep the vehicle step in progress between calls in ``work`` (below): a call
 may end inside a vehicle step (a command's time splits the fleet's steps).
 """
 
@@ -62,18 +62,6 @@ def _scales_differ(kq_table, kt_table):  # pragma: no cover - compiled, inlined
                 or kt_table[3, i] != 1.0):
             return True
     return False
-
-
-def _loads(wi, va, thrust_per_w2, torque_per_w2, kt_table, kq_table, i,
-           four_quadrant):  # pragma: no cover - compiled, inlined
-    """(T, M, K_Q(J)/K_Q(0)) of thruster i at shaft speed wi and V_A va (eqs. 6-7), as
-    physics.kernel._propeller_loads, with the torque's scale for the Heun predictor."""
-    wa = wi * abs(wi)
-    if not four_quadrant:
-        return thrust_per_w2 * wa, torque_per_w2 * wa, 1.0
-    torque_scale = _scale(wi, va, kq_table, i)
-    return (thrust_per_w2 * wa * _scale(wi, va, kt_table, i), torque_per_w2 * wa * torque_scale,
-            torque_scale)
 
 
 def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled
@@ -183,7 +171,7 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
     vehicle each time a vehicle step is complete; False (nothing done) for a voltage that
     is not finite.
 
-    The arguments of ``physics.kernel._coupled_loop`` (row 32 of ``tarr``, V_A, is written
+    The arguments of ``physics.kernel._coupled_steps`` (row 32 of ``tarr``, V_A, is written
     here) and of ``_loop``; ``maps`` rows 18-19: the thrust fault factor times
     thrust_per_w2, torque_per_w2 times the reaction sign.
     """
@@ -192,25 +180,27 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
     count = x.shape[0]
     sums = _INFLOW + count
     va_row = tarr[32]
+    rows = voltages.shape[0]
     ratio = int(work[2])
     phase, held = int(work[0]), int(work[1])
+    # A table of ones scales by exactly 1.0: the kernel's torque with this flag is the same
+    # as with its own (found from the K_Q table alone).
     four_quadrant = _scales_differ(kq_table, kt_table)
-    for row in range(voltages.shape[0]):
+    loads, sum_row = maps[18:20], work[sums:sums + 2 * count]
+    row = 0
+    while row < rows:
         if held == 0:
             work[3] = t0 + row * h
+        block = min(ratio - phase, rows - row)
         for i in range(count):
-            # the thrust and torque at the step's start (eqs. 6-7) join the sums
-            va = work[_INFLOW + i]
-            va_row[i] = va
-            thrust, axial, _ = _loads(w[i], va, maps[18, i], maps[19, i], kt_table,
-                                      kq_table, i, four_quadrant)
-            work[sums + i] += thrust
-            work[sums + count + i] += axial
-        # one Heun step of the thrusters and their supply lines at V_A held
-        _supplied_step(x, p, w, ps, qc, voltages[row:row + 1], 1, tarr, harr, index, h,
-                       kq_table)
-        phase += 1
-        held += 1
+            va_row[i] = work[_INFLOW + i]
+        # the thrusters and their supply lines over the block at V_A held, one physics step
+        # a row; the thrust and torque at each step's start (eqs. 6-7) join the sums
+        _supplied_steps(x, p, w, ps, qc, voltages[row:row + block], 1, tarr, harr, index, h,
+                        kq_table, four_quadrant, loads, sum_row, kt_table, True)
+        row += block
+        phase += block
+        held += block
         if phase == ratio:
             _vehicle_update(maps, vstate, vcoef, work, held, h)
             phase = held = 0
@@ -221,13 +211,13 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
 _scale = thruster_kernel._quadrant_scale
 _heun_stage = thruster_kernel._heun_stage
 _vehicle_step = vehicle_kernel.step_one
-_supplied_step = thruster_kernel._coupled_loop
+_supplied_steps = thruster_kernel._coupled_steps
 _compiled = []
 _compiled_supplied = []
 
 
 def _compile():
-    global _scale, _heun_stage, _loads, _scales_differ, _finite, _held_advance_speeds
+    global _scale, _heun_stage, _scales_differ, _finite, _held_advance_speeds
     global _vehicle_update
     if not (thruster_kernel.available() and vehicle_kernel.available()):
         return None
@@ -242,7 +232,6 @@ def _compile():
                                          else thruster_kernel._quadrant_scale)
     # called once a vehicle step, not a physics step: plain calls
     _finite = numba.njit(inline='always', nogil=True)(_finite)
-    _loads = numba.njit(inline='always', nogil=True)(_loads)
     _scales_differ = numba.njit(inline='always', nogil=True)(_scales_differ)
     _held_advance_speeds = numba.njit(cache=True, nogil=True)(_held_advance_speeds)
     _vehicle_update = numba.njit(cache=True, nogil=True)(_vehicle_update)
@@ -252,17 +241,17 @@ def _compile():
 
 
 def _compile_supplied():
-    global _supplied_step
+    global _supplied_steps
     if coupled_step() is None:
         return None
-    kernel = thruster_kernel.coupled_kernel()
-    if kernel is None:
+    if thruster_kernel.coupled_kernel() is None:
         return None
     import numba
     f64 = numba.float64
     vector, matrix = f64[::1], f64[:, ::1]
-    # Called by its global name from the loop: numba resolves it to the compiled one.
-    _supplied_step = kernel
+    # Compiled with the coupled kernels; called by its global name from the loop: numba
+    # resolves it to the compiled one.
+    _supplied_steps = thruster_kernel._coupled_steps
     signature = numba.boolean(vector, vector, vector, vector, vector, matrix, matrix, matrix,
                               numba.int64[::1], f64, matrix, matrix, matrix, vector, vector,
                               vector, f64)
