@@ -252,19 +252,20 @@ class VehiclePart:
 
     def _step_supplied(self, model, state, voltages: np.ndarray, dt_s: float) -> bool:
         """``step`` with the HPU as one compiled loop (vehicle/coupling.supplied_step)."""
-        loop = self._compiled[1]
         t = state.thrusters
-        arrays = (t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
-                  state.supply_pressure_Pa, state.pump_flow_m3_s)
-        if not all(a.dtype == np.float64 and a.flags.c_contiguous for a in arrays):
-            return False
         dt = float(dt_s)
         model._decay(dt)
-        # the thrust fault factor may change between calls (set_thruster_fault)
-        np.multiply(model.thrust_factor, model.thruster_model.thrust_per_w2, out=self._maps[18])
-        return loop(*arrays, np.ascontiguousarray(voltages), model._tarr, model._harr,
-                    model._index, dt, model._kq_table, model._kt_table, self._maps, self.state,
-                    self.model._coefficients, self._work, float(self.elapsed_s))
+        try:
+            return self._compiled[1](
+                t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
+                state.supply_pressure_Pa, state.pump_flow_m3_s, np.ascontiguousarray(voltages),
+                model._tarr, model._harr, model._index, dt, model._kq_table, model._kt_table,
+                self._maps, self.state, self.model._coefficients, self._work,
+                float(self.elapsed_s))
+        except TypeError:
+            # not float64 or not C-contiguous (the loop's signature is checked before it
+            # runs, so nothing was changed): the reference
+            return False
 
     def _compiled_for(self, model):
         """(loop, K_Q table, K_T table) for a plain compiled thruster model, ('supplied',
@@ -279,6 +280,7 @@ class VehiclePart:
             if loop is None:
                 return False
             self._maps[19] = self._reaction_sign * model.thruster_model.torque_per_w2
+            self._maps[20] = model.thruster_model.thrust_per_w2
             return 'supplied', loop
         if (type(model) is not HydraulicThrusterModel or not model.compiled
                 or not self.model.compiled or model._ka_mask.any()):

@@ -266,7 +266,10 @@ class SuppliedThrusterModel:
         #: Run-time controls the kernel reads, rows as kernel.THRUSTER_CONTROLS / HPU_CONTROLS.
         self.thruster_controls = self._tarr[rows_s:rows_c]
         self.hpu_controls = self._harr[rows_h:rows_hc]
-        self.thrust_factor = np.ones(n)   # outputs only (eq. 7): a damaged propeller
+        # outputs only (eq. 7): a damaged propeller; in the kernel's array, which does not
+        # read it, for the vehicle's compiled loop (vehicle/coupling.py)
+        self.thrust_factor = self._tarr[kernel.THRUST_FACTOR_ROW]
+        self.thrust_factor[:] = 1.0
         self._thruster_faults = {k: np.full(n, v) for k, v in THRUSTER_FAULTS.items()}
         self._hpu_faults = {k: np.full(g_count, v) for k, v in HPU_FAULTS.items()}
         self._other_demand = np.array([h.other_demand_m3_per_s for h in self.hpus])

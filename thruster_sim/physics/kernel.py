@@ -232,6 +232,9 @@ _INV_S, _RATIO = 14, 15
 _GAIN_F, _STUCK, _STUCK_X, _LEAK_F, _EFF, _OFF = range(16, 22)
 _DECAY = 22
 _TARGET, _SG, _K1P, _K1W, _CIC, _AP, _KQ, _KC = 23, 24, 25, 26, 28, 29, 30, 31
+# Row 27, not read here: the thrust fault factor of eq. (7) (SuppliedThrusterModel's
+# thrust_factor), for vehicle.coupling's loop to read without an argument of its own.
+THRUST_FACTOR_ROW = 27
 _INFLOW = 32
 
 

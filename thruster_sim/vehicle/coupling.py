@@ -27,10 +27,12 @@ __all__ = ['available', 'coupled_step', 'maps_rows', 'supplied_step', 'work_size
 # vehicle's last step on the grid, physics steps summed since it or a reset, physics steps
 # per vehicle step, the time the sums started), tau (6: the last vehicle step's body
 # wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster), the
-# vehicle kernel's scratch.  ``maps`` (20, N): G^T (6 rows: V_A = G nu), the body wrench of
+# vehicle kernel's scratch.  ``maps`` (21, N): G^T (6 rows: V_A = G nu), the body wrench of
 # unit thrusts (6) and of unit axial torques (6), then thrust_per_w2 and torque_per_w2
-# times the reaction sign (2).  Few arguments: numba's dispatch costs per argument.
+# times the reaction sign (2), then (the HPU's loop) thrust_per_w2 without the fault
+# factor (1).  Few arguments: numba's dispatch costs per argument.
 _TAU, _INFLOW = 4, 10
+_THRUST_FACTOR = thruster_kernel.THRUST_FACTOR_ROW
 
 
 def work_size(count: int) -> int:
@@ -40,7 +42,7 @@ def work_size(count: int) -> int:
 
 def maps_rows() -> int:
     """Rows of the ``maps`` matrix."""
-    return 20
+    return 21
 
 
 def _finite(voltages):  # pragma: no cover - compiled
@@ -78,15 +80,21 @@ def _vehicle_update(maps, vstate, vcoef, work, held, h):  # pragma: no cover - c
     one RK4 step of the vehicle over them, the sums cleared, V_A of the new state held."""
     count = maps.shape[1]
     sums = _INFLOW + count
-    for c in range(6):
-        work[_TAU + c] = 0.0
+    # the wrench in locals: a sum in ``work`` would be stored and reloaded at every term
+    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     for i in range(count):
         thrust = work[sums + i] / held
         axial = work[sums + count + i] / held
-        for c in range(6):
-            work[_TAU + c] += maps[6 + c, i] * thrust + maps[12 + c, i] * axial
+        t0 += maps[6, i] * thrust + maps[12, i] * axial
+        t1 += maps[7, i] * thrust + maps[13, i] * axial
+        t2 += maps[8, i] * thrust + maps[14, i] * axial
+        t3 += maps[9, i] * thrust + maps[15, i] * axial
+        t4 += maps[10, i] * thrust + maps[16, i] * axial
+        t5 += maps[11, i] * thrust + maps[17, i] * axial
         work[sums + i] = 0.0
         work[sums + count + i] = 0.0
+    work[_TAU], work[_TAU + 1], work[_TAU + 2] = t0, t1, t2
+    work[_TAU + 3], work[_TAU + 4], work[_TAU + 5] = t3, t4, t5
     _vehicle_step(vstate, work[_TAU:_TAU + 6], vcoef, work[sums + 2 * count:], work[3],
                   h * held, 1)
     _held_advance_speeds(maps, vstate, work)
@@ -172,12 +180,16 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
     is not finite.
 
     The arguments of ``physics.kernel._coupled_steps`` (row 32 of ``tarr``, V_A, is written
-    here) and of ``_loop``; ``maps`` rows 18-19: the thrust fault factor times
-    thrust_per_w2, torque_per_w2 times the reaction sign.
+    here) and of ``_loop``; ``maps`` rows 18-19: the thrust fault factor (row
+    THRUST_FACTOR_ROW of ``tarr``) times thrust_per_w2 (row 20), written here, and
+    torque_per_w2 times the reaction sign.
     """
     if not _finite(voltages):
         return False
     count = x.shape[0]
+    # the thrust fault factor may change between calls (set_thruster_fault)
+    for i in range(count):
+        maps[18, i] = tarr[_THRUST_FACTOR, i] * maps[20, i]
     sums = _INFLOW + count
     va_row = tarr[32]
     rows = voltages.shape[0]
@@ -249,9 +261,11 @@ def _compile_supplied():
     import numba
     f64 = numba.float64
     vector, matrix = f64[::1], f64[:, ::1]
-    # Compiled with the coupled kernels; called by its global name from the loop: numba
-    # resolves it to the compiled one.
-    _supplied_steps = thruster_kernel._coupled_steps
+    # The coupled kernel's steps inlined into the loop (called by their global name): a
+    # call would cost a vehicle step more than its thrusters' physics steps (its argument
+    # list), and the constant accumulate flag folds away.
+    steps = thruster_kernel._coupled_steps
+    _supplied_steps = numba.njit(inline='always', nogil=True)(getattr(steps, 'py_func', steps))
     signature = numba.boolean(vector, vector, vector, vector, vector, matrix, matrix, matrix,
                               numba.int64[::1], f64, matrix, matrix, matrix, vector, vector,
                               vector, f64)
