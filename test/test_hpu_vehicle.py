@@ -256,3 +256,51 @@ def test_an_inflow_curve_of_the_layout_with_the_hpu_needs_the_four_quadrant_mode
     fourq = VehiclePart(layout, _neutral_quantum(), propeller_model='four_quadrant',
                         curve=curve)
     assert FleetSystem(layout, vehicle=fourq).supply.four_quadrant
+
+
+@needs_kernel
+def test_the_coupled_steps_sum_the_thrust_and_torque_of_every_step_start(quantum, curve):
+    """The vehicle's mean wrench (eqs. 6-7 at each physics step's start) from one kernel call
+    is the numpy reference's loads summed step by step; not asked, the sums stay untouched."""
+    voltages = np.tile([8.0, -9.0, -4.0, 6.0, 5.0, -5.0, 7.0, -2.0], (10, 1))
+    inflow = np.array([1.2, -0.9, 0.7, -0.3, 0.4, 0.2, -1.1, 0.0])  # all four quadrants
+    assert kernel.coupled_kernel() is not None      # compiles the coupled steps
+    steps, h = kernel._coupled_steps, 1e-3
+    reference = SuppliedThrusterModel(_params(quantum), quantum.hpu, compiled=False,
+                                      propeller=_four_quadrant(quantum, curve))
+    state = reference.initial_state()
+    state.thrusters.shaft_speed_rad_s[:] = [60.0, -50.0, 40.0, -70.0, 20.0, -10.0, 90.0, 5.0]
+    reference.set_thruster_fault(3, 'thrust_loss', 0.25)
+    start = state.copy()
+    expected = np.zeros((2, 8))
+    for row in voltages:
+        expected += reference.propeller_loads(state, inflow)
+        reference.step(state, row, h, inflow_speed_m_s=inflow)
+    finals, totals = [], []
+    for accumulate in (True, False):
+        model = SuppliedThrusterModel(_params(quantum), quantum.hpu, compiled=True,
+                                      propeller=_four_quadrant(quantum, curve))
+        model.set_thruster_fault(3, 'thrust_loss', 0.25)
+        model._inflow[:] = inflow
+        s = start.copy()
+        t = s.thrusters
+        loads = np.ascontiguousarray([model.thrust_factor * model.thruster_model.thrust_per_w2,
+                                      model.thruster_model.torque_per_w2])
+        sums = np.full(16, 7.0)         # added to, not overwritten
+        model._decay(h)
+        steps(t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
+              s.supply_pressure_Pa, s.pump_flow_m3_s, voltages, 1, model._tarr, model._harr,
+              model._index, h, model._kq_table, True, loads, sums, model._kt_table, accumulate)
+        if accumulate:
+            np.testing.assert_allclose(sums.reshape(2, 8) - 7.0, expected, rtol=1e-12,
+                                       atol=1e-9)
+            assert np.abs(expected).min() > 0.1          # every thruster turned
+        else:
+            np.testing.assert_array_equal(sums, 7.0)
+        finals.append(s)
+        totals.append(model.totals.copy())
+    assert_supplied_states_equal(state, finals[0], reference.totals, totals[0])
+    for name in ('spool_position_m', 'load_pressure_Pa', 'shaft_speed_rad_s'):
+        assert np.array_equal(getattr(finals[0].thrusters, name),
+                              getattr(finals[1].thrusters, name))
+    assert np.array_equal(finals[0].supply_pressure_Pa, finals[1].supply_pressure_Pa)
