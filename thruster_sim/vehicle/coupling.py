@@ -8,9 +8,9 @@ and the vehicle feels the mean over its physics steps of the thrusters' body wre
 6-7 at each physics step's start).  In Python that costs about 100 us a physics step in
 small-array calls; this loop does the same arithmetic in well under one.  Used without a
 water current (``nu_r = nu``); with one the reference runs.  ``supplied_step`` is the same
-with the thrusters fed by the HPU (``physics.hpu.SuppliedThrusterModel``): each physics step
-runs the thrusters and the supply line through ``physics.kernel``'s coupled loop at the held
-V_A.  Both loops keep the vehicle step in progress between calls in ``work`` (below): a call
+with the thrusters fed by the HPU (``physics.hpu.SuppliedThrusterModel``): each vehicle step
+runs the thrusters and the supply line through ``physics.kernel``'s coupled steps at the held
+V_A, which sum the thrusts and torques of its physics steps.  Both loops keep the vehicle step in progress between calls in ``work`` (below): a call
 may end inside a vehicle step (a command's time splits the fleet's steps).
 """
 
@@ -27,10 +27,12 @@ __all__ = ['available', 'coupled_step', 'maps_rows', 'supplied_step', 'work_size
 # vehicle's last step on the grid, physics steps summed since it or a reset, physics steps
 # per vehicle step, the time the sums started), tau (6: the last vehicle step's body
 # wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster), the
-# vehicle kernel's scratch.  ``maps`` (20, N): G^T (6 rows: V_A = G nu), the body wrench of
+# vehicle kernel's scratch.  ``maps`` (21, N): G^T (6 rows: V_A = G nu), the body wrench of
 # unit thrusts (6) and of unit axial torques (6), then thrust_per_w2 and torque_per_w2
-# times the reaction sign (2).  Few arguments: numba's dispatch costs per argument.
+# times the reaction sign (2), then (the HPU's loop) thrust_per_w2 without the fault
+# factor (1).  Few arguments: numba's dispatch costs per argument.
 _TAU, _INFLOW = 4, 10
+_THRUST_FACTOR = thruster_kernel.THRUST_FACTOR_ROW
 
 
 def work_size(count: int) -> int:
@@ -40,7 +42,7 @@ def work_size(count: int) -> int:
 
 def maps_rows() -> int:
     """Rows of the ``maps`` matrix."""
-    return 20
+    return 21
 
 
 def _finite(voltages):  # pragma: no cover - compiled
@@ -64,18 +66,6 @@ def _scales_differ(kq_table, kt_table):  # pragma: no cover - compiled, inlined
     return False
 
 
-def _loads(wi, va, thrust_per_w2, torque_per_w2, kt_table, kq_table, i,
-           four_quadrant):  # pragma: no cover - compiled, inlined
-    """(T, M, K_Q(J)/K_Q(0)) of thruster i at shaft speed wi and V_A va (eqs. 6-7), as
-    physics.kernel._propeller_loads, with the torque's scale for the Heun predictor."""
-    wa = wi * abs(wi)
-    if not four_quadrant:
-        return thrust_per_w2 * wa, torque_per_w2 * wa, 1.0
-    torque_scale = _scale(wi, va, kq_table, i)
-    return (thrust_per_w2 * wa * _scale(wi, va, kt_table, i), torque_per_w2 * wa * torque_scale,
-            torque_scale)
-
-
 def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled
     """V_A = G nu (no current: nu_r = nu) of every thruster into the held V_A of ``work``."""
     for i in range(maps.shape[1]):
@@ -90,15 +80,21 @@ def _vehicle_update(maps, vstate, vcoef, work, held, h):  # pragma: no cover - c
     one RK4 step of the vehicle over them, the sums cleared, V_A of the new state held."""
     count = maps.shape[1]
     sums = _INFLOW + count
-    for c in range(6):
-        work[_TAU + c] = 0.0
+    # the wrench in locals: a sum in ``work`` would be stored and reloaded at every term
+    t0 = t1 = t2 = t3 = t4 = t5 = 0.0
     for i in range(count):
         thrust = work[sums + i] / held
         axial = work[sums + count + i] / held
-        for c in range(6):
-            work[_TAU + c] += maps[6 + c, i] * thrust + maps[12 + c, i] * axial
+        t0 += maps[6, i] * thrust + maps[12, i] * axial
+        t1 += maps[7, i] * thrust + maps[13, i] * axial
+        t2 += maps[8, i] * thrust + maps[14, i] * axial
+        t3 += maps[9, i] * thrust + maps[15, i] * axial
+        t4 += maps[10, i] * thrust + maps[16, i] * axial
+        t5 += maps[11, i] * thrust + maps[17, i] * axial
         work[sums + i] = 0.0
         work[sums + count + i] = 0.0
+    work[_TAU], work[_TAU + 1], work[_TAU + 2] = t0, t1, t2
+    work[_TAU + 3], work[_TAU + 4], work[_TAU + 5] = t3, t4, t5
     _vehicle_step(vstate, work[_TAU:_TAU + 6], vcoef, work[sums + 2 * count:], work[3],
                   h * held, 1)
     _held_advance_speeds(maps, vstate, work)
@@ -183,34 +179,40 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
     vehicle each time a vehicle step is complete; False (nothing done) for a voltage that
     is not finite.
 
-    The arguments of ``physics.kernel._coupled_loop`` (row 32 of ``tarr``, V_A, is written
-    here) and of ``_loop``; ``maps`` rows 18-19: the thrust fault factor times
-    thrust_per_w2, torque_per_w2 times the reaction sign.
+    The arguments of ``physics.kernel._coupled_steps`` (row 32 of ``tarr``, V_A, is written
+    here) and of ``_loop``; ``maps`` rows 18-19: the thrust fault factor (row
+    THRUST_FACTOR_ROW of ``tarr``) times thrust_per_w2 (row 20), written here, and
+    torque_per_w2 times the reaction sign.
     """
     if not _finite(voltages):
         return False
     count = x.shape[0]
+    # the thrust fault factor may change between calls (set_thruster_fault)
+    for i in range(count):
+        maps[18, i] = tarr[_THRUST_FACTOR, i] * maps[20, i]
     sums = _INFLOW + count
     va_row = tarr[32]
+    rows = voltages.shape[0]
     ratio = int(work[2])
     phase, held = int(work[0]), int(work[1])
+    # A table of ones scales by exactly 1.0: the kernel's torque with this flag is the same
+    # as with its own (found from the K_Q table alone).
     four_quadrant = _scales_differ(kq_table, kt_table)
-    for row in range(voltages.shape[0]):
+    loads, sum_row = maps[18:20], work[sums:sums + 2 * count]
+    row = 0
+    while row < rows:
         if held == 0:
             work[3] = t0 + row * h
+        block = min(ratio - phase, rows - row)
         for i in range(count):
-            # the thrust and torque at the step's start (eqs. 6-7) join the sums
-            va = work[_INFLOW + i]
-            va_row[i] = va
-            thrust, axial, _ = _loads(w[i], va, maps[18, i], maps[19, i], kt_table,
-                                      kq_table, i, four_quadrant)
-            work[sums + i] += thrust
-            work[sums + count + i] += axial
-        # one Heun step of the thrusters and their supply lines at V_A held
-        _supplied_step(x, p, w, ps, qc, voltages[row:row + 1], 1, tarr, harr, index, h,
-                       kq_table)
-        phase += 1
-        held += 1
+            va_row[i] = work[_INFLOW + i]
+        # the thrusters and their supply lines over the block at V_A held, one physics step
+        # a row; the thrust and torque at each step's start (eqs. 6-7) join the sums
+        _supplied_steps(x, p, w, ps, qc, voltages[row:row + block], 1, tarr, harr, index, h,
+                        kq_table, four_quadrant, loads, sum_row, kt_table, True)
+        row += block
+        phase += block
+        held += block
         if phase == ratio:
             _vehicle_update(maps, vstate, vcoef, work, held, h)
             phase = held = 0
@@ -221,13 +223,13 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
 _scale = thruster_kernel._quadrant_scale
 _heun_stage = thruster_kernel._heun_stage
 _vehicle_step = vehicle_kernel.step_one
-_supplied_step = thruster_kernel._coupled_loop
+_supplied_steps = thruster_kernel._coupled_steps
 _compiled = []
 _compiled_supplied = []
 
 
 def _compile():
-    global _scale, _heun_stage, _loads, _scales_differ, _finite, _held_advance_speeds
+    global _scale, _heun_stage, _scales_differ, _finite, _held_advance_speeds
     global _vehicle_update
     if not (thruster_kernel.available() and vehicle_kernel.available()):
         return None
@@ -242,7 +244,6 @@ def _compile():
                                          else thruster_kernel._quadrant_scale)
     # called once a vehicle step, not a physics step: plain calls
     _finite = numba.njit(inline='always', nogil=True)(_finite)
-    _loads = numba.njit(inline='always', nogil=True)(_loads)
     _scales_differ = numba.njit(inline='always', nogil=True)(_scales_differ)
     _held_advance_speeds = numba.njit(cache=True, nogil=True)(_held_advance_speeds)
     _vehicle_update = numba.njit(cache=True, nogil=True)(_vehicle_update)
@@ -252,17 +253,19 @@ def _compile():
 
 
 def _compile_supplied():
-    global _supplied_step
+    global _supplied_steps
     if coupled_step() is None:
         return None
-    kernel = thruster_kernel.coupled_kernel()
-    if kernel is None:
+    if thruster_kernel.coupled_kernel() is None:
         return None
     import numba
     f64 = numba.float64
     vector, matrix = f64[::1], f64[:, ::1]
-    # Called by its global name from the loop: numba resolves it to the compiled one.
-    _supplied_step = kernel
+    # The coupled kernel's steps inlined into the loop (called by their global name): a
+    # call would cost a vehicle step more than its thrusters' physics steps (its argument
+    # list), and the constant accumulate flag folds away.
+    steps = thruster_kernel._coupled_steps
+    _supplied_steps = numba.njit(inline='always', nogil=True)(getattr(steps, 'py_func', steps))
     signature = numba.boolean(vector, vector, vector, vector, vector, matrix, matrix, matrix,
                               numba.int64[::1], f64, matrix, matrix, matrix, vector, vector,
                               vector, f64)
