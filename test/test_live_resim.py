@@ -122,16 +122,30 @@ def test_resim_of_the_live_fleets_bag_reproduces_its_outputs_exactly(tmp_path, p
     assert max(hfl) > 2000 and min(hfl) < -1000 and min(hrr) < -1000 and max(vfl) == 2.5
 
 
+def _record_and_resim(tmp_path, probe, fleet_args, drive, *, topic='body_wrench',
+                      message_type=WrenchStamped, first_timeout=30.0, settle_s=0.2):
+    """Run a recording fleet with ``fleet_args``; once it publishes ``topic``, ``drive(probe)``,
+    then wait for ``settle_s`` more of its stamps and stop it.  Return the live bag and the
+    directory of resim's bag of it."""
+    bags = tmp_path / 'bags'
+    fleet = Process('fleet', '-p', f'record_directory:={bags}', *fleet_args, log_dir=tmp_path)
+    try:
+        probe.listen(message_type, topic)
+        probe.wait_for(topic, 5, timeout=first_timeout)
+        drive(probe)
+        last = probe.messages(topic)[-1].header.stamp
+        probe.wait_for_stamp(topic, last.sec + 1e-9 * last.nanosec + settle_s, timeout=30)
+    finally:
+        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
+    live_bag = only_bag(bags)
+    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    return live_bag, tmp_path / 'resim'
+
+
 def test_resim_of_a_live_vehicle_bag_reproduces_odom_accel_and_the_reset(tmp_path, probe):
     """vehicle:=true with a pose of its own: resim builds the same vehicle from the bag's
     recorded start-up settings and repeats the recorded reset_vehicle."""
-    bags = tmp_path / 'bags'
-    fleet = Process('fleet', '-p', f'record_directory:={bags}', '-p', 'vehicle:=true',
-                    '-p', 'initial_x_m:=4.0', '-p', 'initial_z_m:=-6.0',
-                    '-p', 'initial_yaw_rad:=0.5', log_dir=tmp_path)
-    try:
-        probe.listen(Odometry, 'odom')
-        probe.wait_for('odom', 5, timeout=90)       # the first start compiles the vehicle step
+    def drive(probe):
         surge = JointState(name=['hfl', 'hfr', 'hrl', 'hrr'], effort=[2000.0] * 4)
         stream(probe, JointState, {'cmd_thrust': surge}, 1.0, subscribers=1)
         client = probe.create_client(Trigger, 'reset_vehicle')
@@ -139,12 +153,10 @@ def test_resim_of_a_live_vehicle_bag_reproduces_odom_accel_and_the_reset(tmp_pat
         response = wait_future(client.call_async(Trigger.Request()), timeout=20.0)
         assert response.success, response.message
         stream(probe, Float64, {'thrusters/vfl/cmd_thrust': Float64(data=-1500.0)}, 0.5)
-        last = probe.messages('odom')[-1].header.stamp
-        probe.wait_for_stamp('odom', last.sec + 1e-9 * last.nanosec + 0.3, timeout=30)
-    finally:
-        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
-    live_bag = only_bag(bags)
-    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    live_bag, _ = _record_and_resim(
+        tmp_path, probe, ['-p', 'vehicle:=true', '-p', 'initial_x_m:=4.0', '-p',
+                          'initial_z_m:=-6.0', '-p', 'initial_yaw_rad:=0.5'], drive,
+        topic='odom', message_type=Odometry, first_timeout=90.0, settle_s=0.3)
     # 8 thrusters x 2 outputs, body_wrench, the HPU's state, odom, accel per tick
     live = assert_reproduced(live_bag, tmp_path / 'resim', 20)
     odom = sorted((stamp, v) for (topic, stamp), v in live.items() if topic == '/odom')
@@ -164,19 +176,8 @@ def test_resim_of_a_live_vehicle_bag_reproduces_odom_accel_and_the_reset(tmp_pat
 def test_resim_of_a_live_bag_without_the_hpu_reproduces_it(tmp_path, probe):
     """hpu:=false: resim takes the recorded setting (the paper's constant supply), and
     --fleet-set hpu=true overrides it."""
-    bags = tmp_path / 'bags'
-    fleet = Process('fleet', '-p', f'record_directory:={bags}', '-p', 'hpu:=false',
-                    log_dir=tmp_path)
-    try:
-        probe.listen(WrenchStamped, 'body_wrench')
-        probe.wait_for('body_wrench', 5, timeout=30)
-        stream(probe, Float64, {'thrusters/hfl/cmd_thrust': Float64(data=6000.0)}, 1.0)
-        last = probe.messages('body_wrench')[-1].header.stamp
-        probe.wait_for_stamp('body_wrench', last.sec + 1e-9 * last.nanosec + 0.2, timeout=30)
-    finally:
-        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
-    live_bag = only_bag(bags)
-    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    live_bag, _ = _record_and_resim(tmp_path, probe, ['-p', 'hpu:=false'], lambda probe: stream(
+        probe, Float64, {'thrusters/hfl/cmd_thrust': Float64(data=6000.0)}, 1.0))
     assert not {'/hpu/state', '/hpu/supply_pressure'} & (_topics(live_bag)
                                                          | _topics(tmp_path / 'resim'))
     live = assert_reproduced(live_bag, tmp_path / 'resim', 17)
@@ -195,21 +196,12 @@ def test_resim_of_a_live_bag_on_the_fleets_own_clock_reproduces_it(tmp_path, pro
     """clock:=true with the allocator and the vehicle in the process (closed_loop.launch.py's
     fleet): the thrusts the allocator hands the fleet system at a period's start are
     recorded with that time, so resim applies them there too."""
-    bags = tmp_path / 'bags'
-    fleet = Process('fleet', '-p', f'record_directory:={bags}', '-p', 'clock:=true',
-                    '-p', 'allocator:=true', '-p', 'lockstep:=false', '-p', 'vehicle:=true',
-                    log_dir=tmp_path)
-    try:
-        probe.listen(WrenchStamped, 'body_wrench')
-        probe.wait_for('body_wrench', 5, timeout=90)    # the first start compiles the vehicle
+    def drive(probe):
         stream(probe, Wrench, {'cmd_wrench': Wrench(force=Vector3(x=3000.0))}, 0.8)
         stream(probe, Wrench, {'cmd_wrench': Wrench(torque=Vector3(z=2000.0))}, 0.5)
-        last = probe.messages('body_wrench')[-1].header.stamp
-        probe.wait_for_stamp('body_wrench', last.sec + 1e-9 * last.nanosec + 0.3, timeout=30)
-    finally:
-        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
-    live_bag = only_bag(bags)
-    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    live_bag, _ = _record_and_resim(
+        tmp_path, probe, ['-p', 'clock:=true', '-p', 'allocator:=true', '-p', 'lockstep:=false',
+                          '-p', 'vehicle:=true'], drive, first_timeout=90.0, settle_s=0.3)
     live = assert_reproduced(live_bag, tmp_path / 'resim', 20)
     assert any(topic == '/odom' for topic, _ in live)
     # The allocator drove the horizontals: a surge, then a yaw (opposite signs on a side).
@@ -236,21 +228,11 @@ def _first(bag, topic: str):
 def test_resim_of_a_live_bag_takes_the_thrusters_joint_names_and_frames(tmp_path, probe):
     """A thruster with a joint_name and frame_id of its own: its JointState commands act in
     resim as they did live, and its outputs carry the same names."""
-    bags = tmp_path / 'bags'
-    fleet = Process('fleet', '-p', f'record_directory:={bags}',
-                    '-p', 'thruster_hfl:joint_name:=hfl_prop',
-                    '-p', 'thruster_hfl:frame_id:=hfl_link', log_dir=tmp_path)
-    try:
-        probe.listen(WrenchStamped, 'body_wrench')
-        probe.wait_for('body_wrench', 5, timeout=30)
-        joint = JointState(name=['hfl_prop'], effort=[3000.0])
-        stream(probe, JointState, {'cmd_thrust': joint}, 1.0, subscribers=1)
-        last = probe.messages('body_wrench')[-1].header.stamp
-        probe.wait_for_stamp('body_wrench', last.sec + 1e-9 * last.nanosec + 0.2, timeout=30)
-    finally:
-        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
-    live_bag = only_bag(bags)
-    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    joint = JointState(name=['hfl_prop'], effort=[3000.0])
+    live_bag, _ = _record_and_resim(
+        tmp_path, probe, ['-p', 'thruster_hfl:joint_name:=hfl_prop',
+                          '-p', 'thruster_hfl:frame_id:=hfl_link'],
+        lambda probe: stream(probe, JointState, {'cmd_thrust': joint}, 1.0, subscribers=1))
     live, _ = outputs(live_bag)
     offline, _ = outputs(tmp_path / 'resim')
     common = sorted(k for k in set(live) & set(offline) if k[0].endswith('thrust_wrench'))
@@ -270,21 +252,12 @@ def test_resim_of_a_live_bag_takes_the_thrusters_joint_names_and_frames(tmp_path
 def test_resim_of_a_live_bag_takes_its_rates(tmp_path, probe):
     """physics 2000 Hz, publish 50 Hz, thruster telemetry 25 Hz: resim steps and writes on
     the recorded rates, every output on the live stamps."""
-    bags = tmp_path / 'bags'
-    fleet = Process('fleet', '-p', f'record_directory:={bags}', '-p', 'physics_rate_hz:=2000.0',
-                    '-p', 'publish_rate_hz:=50.0', '-p', 'thruster_telemetry_rate_hz:=25.0',
-                    log_dir=tmp_path)
-    try:
-        probe.listen(WrenchStamped, 'body_wrench')
-        probe.wait_for('body_wrench', 5, timeout=30)
+    def drive(probe):
         stream(probe, Float64, {'thrusters/hfl/cmd_thrust': Float64(data=3000.0)}, 1.2)
         stream(probe, Float64, {'thrusters/hfl/cmd_thrust': Float64(data=-2000.0)}, 0.6)
-        last = probe.messages('body_wrench')[-1].header.stamp
-        probe.wait_for_stamp('body_wrench', last.sec + 1e-9 * last.nanosec + 0.2, timeout=30)
-    finally:
-        assert fleet.stop(signal.SIGINT) == 0, fleet.output()
-    live_bag = only_bag(bags)
-    assert resim_main(['resim', str(live_bag), '-o', str(tmp_path / 'resim')]) == 0
+    live_bag, _ = _record_and_resim(
+        tmp_path, probe, ['-p', 'physics_rate_hz:=2000.0', '-p', 'publish_rate_hz:=50.0',
+                          '-p', 'thruster_telemetry_rate_hz:=25.0'], drive)
     # Per 20 ms tick: body_wrench and hpu/state; per 40 ms 8 thrusters x 2 outputs.
     live = assert_reproduced(live_bag, tmp_path / 'resim', 10)
     for topic, period_ns in (('/thrusters/hfl/thrust_wrench', 40_000_000),
