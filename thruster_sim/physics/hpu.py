@@ -37,7 +37,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from . import kernel
+from . import kernel, supplied_outputs
 from .model import (DEFAULT_STEP_S, CommandError, HydraulicThrusterModel, StateError,
                     ThrusterOutputs, ThrusterState, _clip)
 from .parameters import ParameterError, ThrusterParameters, _check_float, _check_keys, _param
@@ -275,6 +275,17 @@ class SuppliedThrusterModel:
         self._apply_controls()
         #: Volumes (m^3) moved since construction, rows as kernel.TOTALS, per HPU.
         self.totals = self._harr[rows_hc:]
+        self._outputs_kernel = supplied_outputs.outputs_kernel() if self.compiled else None
+        # The constant coefficients the compiled outputs take (supplied_outputs.COEFFICIENTS);
+        # 'rated' is each thruster's own p_r, as ``supply_factors`` has it.
+        self._outputs_coef = kernel.coefficient_array({
+            'u_max': tm._u_max, 'amp_gain': tm._amp_gain, 'current_max': tm._current_max,
+            'kq': tm._kq, 'kc': tm._kc, 'q_max': tm._q_max, 'dm': tm._dm, 'cic': tm._cic,
+            'n_max_rpm': tm._n_max_rpm, 'thrust_per_w2': tm.thrust_per_w2,
+            'torque_per_w2': tm.torque_per_w2,
+            'rated': self._hcoef[1][self.group] / self._supply[1] ** 2},
+            supplied_outputs.COEFFICIENTS)
+        self._no_inflow = np.zeros(n)
 
     # -- controls and faults --------------------------------------------------------------
 
@@ -638,7 +649,45 @@ class SuppliedThrusterModel:
         """Return every quantity of the thrusters' chain and of the HPUs for the state.
 
         ``inflow_speed_m_s`` (N,): the advance speed V_A of eqs. (6)-(7) (None: 0).
+        With the compiled step, one compiled call (``supplied_outputs``) gives the same bits
+        as the numpy code of ``numpy_outputs``, the reference.
         """
+        run = self._outputs_kernel
+        if run is None:
+            return self.numpy_outputs(state, voltage_V, inflow_speed_m_s)
+        n, g = self.count, self.groups
+        v = voltage_V
+        if not (type(v) is np.ndarray and v.dtype is _FLOAT64 and v.shape == self._voltage_shape
+                and v.flags.c_contiguous):
+            v = np.ascontiguousarray(self.thruster_model._vector(voltage_V, 'voltage_V'))
+        if inflow_speed_m_s is None:
+            inflow = self._no_inflow
+        else:
+            inflow = np.ascontiguousarray(
+                self.thruster_model._vector(inflow_speed_m_s, 'inflow_speed_m_s'))
+        t = state.thrusters
+        held = (t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
+                state.supply_pressure_Pa, state.pump_flow_m3_s)
+        if not all(type(a) is np.ndarray and a.dtype is _FLOAT64 and a.flags.c_contiguous
+                   for a in held):
+            held = tuple(np.ascontiguousarray(a, dtype=float) for a in held)
+        values = np.empty(11 * n + 7 * g)
+        flags = np.empty(5 * n + 2 * g, dtype=bool)
+        if not run(*held, v, inflow, self._outputs_coef, self.thrust_factor,
+                   self.thruster_controls, self._hcoef, self.hpu_controls, self.group,
+                   self._kt_table, self._kq_table, self._four_quadrant, values, flags):
+            self.thruster_model._vector(voltage_V, 'voltage_V')
+            raise CommandError('voltage_V is not finite')
+        rows = values[:11 * n].reshape(11, n)
+        bits = flags[:5 * n].reshape(5, n)
+        hpu = values[11 * n:].reshape(7, g)
+        hpu_bits = flags[5 * n:].reshape(2, g)
+        return (ThrusterOutputs(*rows, *bits),
+                HpuOutputs(*hpu, *hpu_bits))
+
+    def numpy_outputs(self, state: SupplyState, voltage_V, inflow_speed_m_s=None
+                      ) -> tuple[ThrusterOutputs, HpuOutputs]:
+        """``outputs`` in numpy: the reference the compiled outputs are checked against."""
         tm = self.thruster_model
         raw = tm._vector(voltage_V, 'voltage_V')
         u = _clip(raw, tm._u_max)
