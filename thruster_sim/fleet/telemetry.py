@@ -83,6 +83,9 @@ HPU_LIMIT_BITS = {
     'supply_lost': 8,         # p_s < SUPPLY_LOST_FRACTION * p_rated
 }
 
+#: LIMIT_BITS' values in their order, for ``limit_masks``.
+_LIMIT_BIT_VALUES = np.array(list(LIMIT_BITS.values()), dtype=np.int64)
+
 
 def hpu_row(supply, state, outputs, time_s: float) -> np.ndarray:
     """Return HPU 0's ``hpu/state`` data in HPU_FIELDS order.
@@ -120,15 +123,11 @@ def stale_mask(bank) -> np.ndarray:
 
 def limit_masks(bank, outputs) -> np.ndarray:
     """Return every thruster's ``limits`` bit mask (LIMIT_BITS) from a bank and its outputs."""
-    o, bits = outputs, LIMIT_BITS
-    return (bits['command_saturated'] * bank.saturated
-            + bits['rate_limited'] * bank.rate_limited
-            + bits['current_limited'] * o.current_limited
-            + bits['flow_limited'] * o.flow_limited
-            + bits['pressure_limited'] * o.pressure_limited
-            + bits['speed_limited'] * o.speed_limited
-            + bits['command_stale'] * stale_mask(bank)
-            + bits['disabled'] * ~bank.enabled)
+    o = outputs
+    # one (bits,) x (bits, N) product: the flags in LIMIT_BITS order
+    return _LIMIT_BIT_VALUES @ np.array([
+        bank.saturated, bank.rate_limited, o.current_limited, o.flow_limited,
+        o.pressure_limited, o.speed_limited, stale_mask(bank), ~bank.enabled], dtype=np.int64)
 
 
 def decode_limits(mask: float) -> list[str]:

@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .control_curve import ControlCurve
+from .control_curve import ControlCurve, InverseSteadyCurve
 from .model import CommandError, HydraulicThrusterModel, ThrusterOutputs, _clip
 from .parameters import ThrusterParameters
 
@@ -95,7 +95,28 @@ class ThrusterBank:
         groups: dict[int, tuple[ControlCurve, list[int]]] = {}
         for index, curve in enumerate(self.curves):
             groups.setdefault(id(curve), (curve, []))[1].append(index)
+        # Every thruster on an InverseSteadyCurve: its coefficients as (N,) rows, so that
+        # all columns are evaluated in one pass, with the curve's own operations.
+        self._inverse_steady = None
+        if all(type(c) is InverseSteadyCurve for c in self.curves):
+            self._inverse_steady = tuple(np.array([getattr(c, name) for c in self.curves])
+                                         for name in ('alpha_V_per_N', 'beta_V_per_sqrt_N',
+                                                      'max_thrust_N'))
         return [(curve, np.array(indices)) for curve, indices in groups.values()]
+
+    def _voltages(self, ramp: np.ndarray) -> np.ndarray:
+        """u_v = f(T) of every thruster's curve for the (k, N) desired thrusts ``ramp``."""
+        if self._inverse_steady is not None:
+            # InverseSteadyCurve.voltage_for_thrust, column by column in one pass
+            if not np.isfinite(ramp).all():
+                raise ValueError('thrust_N must be finite')
+            alpha, beta, largest = self._inverse_steady
+            root = np.sqrt(np.minimum(np.abs(ramp), largest))
+            return np.copysign((alpha * root + beta) * root, ramp)
+        voltages = np.empty_like(ramp)
+        for curve, columns in self._curve_groups:
+            voltages[:, columns] = curve.voltage_for_thrust(ramp[:, columns])
+        return voltages
 
     def set_curve(self, index: int, curve: ControlCurve) -> None:
         """Use another control function for thruster ``index``."""
@@ -177,9 +198,7 @@ class ThrusterBank:
         # reached, whatever the steps were split into.
         before_last = ramp[-2] if steps > 1 else self.desired_thrust_N
         self.rate_limited = np.abs(self.target - before_last) > reach[0] * (1 + 1e-12)
-        voltages = np.empty_like(ramp)
-        for curve, columns in self._curve_groups:
-            voltages[:, columns] = curve.voltage_for_thrust(ramp[:, columns])
+        voltages = self._voltages(ramp)
         open_loop, disabled = self.voltage_mode, ~self.enabled
         # (masked assignments only where needed: each costs more than the arithmetic here)
         any_open, any_disabled = bool(open_loop.any()), bool(disabled.any())
