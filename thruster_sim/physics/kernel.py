@@ -526,3 +526,15 @@ def coefficient_array(values: dict[str, np.ndarray], rows=COEFFICIENTS) -> np.nd
     """Stack the named (N,) coefficients into the (len(rows), N) array a kernel takes."""
     return np.ascontiguousarray(np.stack([np.asarray(values[name], dtype=float)
                                           for name in rows]))
+
+
+def compile_loop(function, signature_of):
+    """Return ``function`` compiled by numba (cached, nogil), or None when the kernel is off.
+
+    ``signature_of(numba)`` gives its explicit signature: a loop of another module
+    (``supplied_outputs``) compiled here, the one module that imports numba.
+    """
+    if step_kernel is None:
+        return None
+    import numba
+    return numba.njit(signature_of(numba), cache=True, nogil=True)(function)

@@ -143,14 +143,17 @@ def outputs_kernel():
 
 
 def _compile():
-    if not kernel.available():
+    scale = kernel.compile_loop(_scale, lambda nb: nb.float64(
+        nb.float64, nb.float64, nb.float64[:, ::1], nb.int64))
+    if scale is None:
         return None
-    import numba
-    vector, matrix = numba.float64[::1], numba.float64[:, ::1]
-    globals()['_scale'] = numba.njit(numba.float64(numba.float64, numba.float64, matrix,
-                                                   numba.int64), cache=True, nogil=True)(_scale)
-    # An explicit signature: a call with other types raises TypeError before it runs.
-    signature = numba.boolean(vector, vector, vector, vector, vector, vector, vector, matrix,
-                              vector, matrix, matrix, matrix, numba.int64[::1], matrix, matrix,
-                              numba.boolean, vector, numba.boolean[::1])
-    return numba.njit(signature, cache=True, nogil=True)(_outputs)
+    # The loop calls the scale by its global name: numba resolves it to the compiled one.
+    globals()['_scale'] = scale
+
+    def signature(nb):
+        # An explicit signature: a call with other types raises TypeError before it runs.
+        vector, matrix = nb.float64[::1], nb.float64[:, ::1]
+        return nb.boolean(vector, vector, vector, vector, vector, vector, vector, matrix,
+                          vector, matrix, matrix, matrix, nb.int64[::1], matrix, matrix,
+                          nb.boolean, vector, nb.boolean[::1])
+    return kernel.compile_loop(_outputs, signature)
