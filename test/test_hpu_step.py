@@ -198,3 +198,56 @@ def test_many_hpus_with_faults_step_as_on_main_bit_for_bit(quantum):
                       state.pump_flow_m3_s, model.totals):
             digest.update(np.ascontiguousarray(array).tobytes())
     assert digest.hexdigest() == MANY_HPUS_DIGEST
+
+
+def _assert_same_outputs(compiled, reference):
+    """Every field of (ThrusterOutputs, HpuOutputs) equal bit for bit, dtype and shape."""
+    for mine, theirs in zip(compiled, reference):
+        for name in mine.__dataclass_fields__:
+            a, b = getattr(mine, name), getattr(theirs, name)
+            assert a.dtype == b.dtype and a.shape == b.shape, name
+            assert a.tobytes() == b.tobytes(), f'{name}: {a} != {b}'
+
+
+@needs_kernel
+def test_compiled_outputs_are_the_numpy_outputs_bit_for_bit(quantum):
+    """Interleaved groups, ideal HPUs, faults, the propeller, V_A, a supply run down to 0."""
+    from test_hpu import _apply_random_faults, _random_fleet
+    compared = at_zero = 0
+    for variants, four_quadrant in ((5, False), (7, True), (1, False), (2, True)):
+        params, hpus, group, ideal, rng = _random_fleet(quantum, variants, seed=5)
+        propeller = (FourQuadrantPropeller.from_parameters(
+            params, 'four_quadrant', load_propeller_curve()) if four_quadrant else None)
+        model = SuppliedThrusterModel(params, hpus, group, ideal=ideal, propeller=propeller)
+        assert model._outputs_kernel is not None
+        _apply_random_faults(model, rng)
+        state = model.initial_state()
+        for k in range(120):
+            if k == 80:     # every pump lost: the supply falls to 0 (p_L clipped at +/-0)
+                for g in range(model.groups):
+                    model.set_hpu_fault(g, 'total_loss', 1.0)
+            inflow = rng.uniform(-1, 1, model.count) if four_quadrant else None
+            voltages = rng.uniform(-6, 6, model.count)
+            model.step(state, voltages, substeps=5, inflow_speed_m_s=inflow)
+            _assert_same_outputs(model.outputs(state, voltages, inflow),
+                                 model.numpy_outputs(state, voltages, inflow))
+            compared += 1
+            at_zero += int((state.supply_pressure_Pa == 0.0).any())
+    assert compared == 480 and at_zero > 0
+
+
+@pytest.mark.parametrize('compiled', BOTH_PATHS)
+def test_outputs_refuse_a_non_finite_voltage_and_take_lists_and_scalars(quantum, compiled):
+    """The outputs of a list or a scalar voltage are those of the (N,) array; NaN is named."""
+    model = _model(quantum, compiled)
+    state = model.initial_state()
+    model.step(state, VOLTAGES, substeps=30)
+    reference = model.numpy_outputs(state, VOLTAGES)
+    _assert_same_outputs(model.outputs(state, list(VOLTAGES)), reference)
+    _assert_same_outputs(model.outputs(state, VOLTAGES[::-1].copy()[::-1]), reference)
+    _assert_same_outputs(model.outputs(state, 2.0), model.numpy_outputs(state, np.full(8, 2.0)))
+    bad = VOLTAGES.copy()
+    bad[3] = math.nan
+    with pytest.raises(CommandError, match=r'voltage_V is not finite for thruster index\(es\) '
+                                           r'\[3\]'):
+        model.outputs(state, bad)

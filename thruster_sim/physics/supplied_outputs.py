@@ -31,6 +31,8 @@ HPU_FLOAT_ROWS = ('supply_pressure_Pa', 'pump_flow_m3s', 'thruster_flow_m3s', 'o
 HPU_FLAG_ROWS = ('pump_saturated', 'relief_open')
 
 _RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
+# np.maximum(a, b) and np.minimum(a, b) give b when a == b (so -0.0 and 0.0 differ): the
+# limits below are written as ``a if a > b else b`` and ``a if a < b else b`` to match.
 _TWO_PI = 2.0 * math.pi
 
 
@@ -44,7 +46,8 @@ def _scale(wi, va, table, i):  # pragma: no cover - compiled
         j = along / (n_abs * table[0, i])
     else:
         j = np.inf if along > 0.0 else 0.0
-    j = min(max(j, 0.0), table[1, i])
+    j = j if j > 0.0 else 0.0
+    j = j if j < table[1, i] else table[1, i]
     scale = table[table.shape[0] - 1, i]
     for row in range(table.shape[0] - 2, 2, -1):
         scale = scale * j + table[row, i]
@@ -65,12 +68,15 @@ def _outputs(x, lp, w, ps, qc, raw, inflow, coef, thrust_factor, controls, hcoef
         values[11 * n + 2 * g + k] = 0.0
     for i in range(n):
         u_max, current_max, q_max = coef[0, i], coef[2, i], coef[5, i]
-        u = min(max(raw[i], -u_max), u_max)
+        u = raw[i] if raw[i] > -u_max else -u_max
+        u = u if u < u_max else u_max
         current_raw = coef[1, i] * u
-        current = min(max(current_raw, -current_max), current_max)
+        current = current_raw if current_raw > -current_max else -current_max
+        current = current if current < current_max else current_max
         gi = group[i]
         ps_t = ps[gi]
-        p = min(max(lp[i], -ps_t), ps_t)
+        p = lp[i] if lp[i] > -ps_t else -ps_t
+        p = p if p < ps_t else ps_t
         if ps_t > 0.0:
             r = math.sqrt(ps_t / coef[11, i])
             ri = math.sqrt(coef[11, i] / ps_t)
@@ -79,7 +85,8 @@ def _outputs(x, lp, w, ps, qc, raw, inflow, coef, thrust_factor, controls, hcoef
             ri = 0.0
         xi, wi = x[i], w[i]
         q_raw = coef[3, i] * xi * r - coef[4, i] * p * ri
-        q_valve = min(max(q_raw, -q_max), q_max)
+        q_valve = q_raw if q_raw > -q_max else -q_max
+        q_valve = q_valve if q_valve < q_max else q_max
         cic = coef[7, i] + (controls[3, i] - 1.0) * (coef[4, i] + coef[7, i])
         q_motor = coef[6, i] * wi + cic * p
         if (p >= ps_t and q_valve > q_motor) or (p <= -ps_t and q_valve < q_motor):
@@ -118,14 +125,17 @@ def _outputs(x, lp, w, ps, qc, raw, inflow, coef, thrust_factor, controls, hcoef
         p_set, cap, leak, demand = hcontrols[0, k], hcontrols[1, k], hcontrols[2, k], \
             hcontrols[3, k]
         draw = values[base + 2 * g + k]
-        sq = math.sqrt(max(p_s, 0.0) / rated)
-        target = min(max(qp_max * (p_set - p_s) / band, 0.0), cap)
+        sq = math.sqrt((p_s if p_s > 0.0 else 0.0) / rated)
+        target = qp_max * (p_set - p_s) / band
+        target = target if target > 0.0 else 0.0
+        target = target if target < cap else cap
         pump = draw if ideal else qc[k]
         values[base + k] = p_s
         values[base + g + k] = pump
         values[base + 3 * g + k] = 0.0 if ideal else demand * sq
         values[base + 4 * g + k] = 0.0 if ideal else leak * sq
-        values[base + 5 * g + k] = 0.0 if ideal else k_relief * max(p_s - p_relief, 0.0)
+        above = p_s - p_relief
+        values[base + 5 * g + k] = 0.0 if ideal else k_relief * (above if above > 0.0 else 0.0)
         values[base + 6 * g + k] = p_s * pump
         flags[5 * n + k] = (not ideal) and target >= cap
         flags[5 * n + g + k] = (not ideal) and p_s > p_relief
