@@ -304,7 +304,8 @@ class FleetSystem:
         if not math.isfinite(value):
             return self.bank.reject(index, f'{kind} {value!r} is not finite')
         self._store(kind, index, value, time_ns)
-        limit = (self.bank.max_voltage_V if kind == 'voltage' else self.bank.max_thrust_N)[index]
+        limit = float((self.bank.max_voltage_V if kind == 'voltage'
+                       else self.bank.max_thrust_N)[index])
         return CommandResult(True, abs(value) > limit)
 
     def live_command_time(self, arrival_ns: int) -> int:

@@ -666,18 +666,25 @@ class SuppliedThrusterModel:
             inflow = np.ascontiguousarray(
                 self.thruster_model._vector(inflow_speed_m_s, 'inflow_speed_m_s'))
         t = state.thrusters
-        held = (t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
-                state.supply_pressure_Pa, state.pump_flow_m3_s)
-        if not all(type(a) is np.ndarray and a.dtype is _FLOAT64 and a.flags.c_contiguous
-                   for a in held):
-            held = tuple(np.ascontiguousarray(a, dtype=float) for a in held)
+        held = [t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
+                state.supply_pressure_Pa, state.pump_flow_m3_s]
         values = np.empty(11 * n + 7 * g)
         flags = np.empty(5 * n + 2 * g, dtype=bool)
-        if not run(*held, v, inflow, self._outputs_coef, self.thrust_factor,
-                   self.thruster_controls, self._hcoef, self.hpu_controls, self.group,
-                   self._kt_table, self._kq_table, self._four_quadrant, values, flags):
+        rest = (self._outputs_coef, self.thrust_factor, self.thruster_controls, self._hcoef,
+                self.hpu_controls, self.group, self._kt_table, self._kq_table,
+                self._four_quadrant, values, flags)
+        try:
+            status = run(*held, v, inflow, *rest)
+        except TypeError:
+            # the signature takes contiguous float64 arrays only (checked before it runs)
+            status = run(*[np.ascontiguousarray(a, dtype=float) for a in held], v, inflow,
+                         *rest)
+        if status == 1:
             self.thruster_model._vector(voltage_V, 'voltage_V')
             raise CommandError('voltage_V is not finite')
+        if status:
+            raise StateError(f'the state must hold thruster arrays of shape ({n},) '
+                             f'and HPU arrays of shape ({g},)')
         rows = values[:11 * n].reshape(11, n)
         bits = flags[:5 * n].reshape(5, n)
         hpu = values[11 * n:].reshape(7, g)

@@ -58,12 +58,17 @@ def _outputs(x, lp, w, ps, qc, raw, inflow, coef, thrust_factor, controls, hcoef
              group, kt_table, kq_table, four_quadrant, values, flags):  # pragma: no cover
     """Fill ``values`` (11 N + 7 G) and ``flags`` (5 N + 2 G) as FLOAT_ROWS ... HPU_FLAG_ROWS.
 
-    False (nothing written) when a voltage is not finite.
+    Returns 0, or (nothing written) 1 when a voltage is not finite, 2 when an array's
+    length is not the model's.
     """
-    n, g = x.shape[0], ps.shape[0]
+    n, g = coef.shape[1], hcoef.shape[1]
+    if not (x.shape[0] == lp.shape[0] == w.shape[0] == raw.shape[0] == inflow.shape[0]
+            == group.shape[0] == n and ps.shape[0] == qc.shape[0] == g
+            and values.shape[0] == 11 * n + 7 * g and flags.shape[0] == 5 * n + 2 * g):
+        return 2
     for i in range(n):
         if not math.isfinite(raw[i]):
-            return False
+            return 1
     for k in range(g):
         values[11 * n + 2 * g + k] = 0.0
     for i in range(n):
@@ -139,7 +144,7 @@ def _outputs(x, lp, w, ps, qc, raw, inflow, coef, thrust_factor, controls, hcoef
         values[base + 6 * g + k] = p_s * pump
         flags[5 * n + k] = (not ideal) and target >= cap
         flags[5 * n + g + k] = (not ideal) and p_s > p_relief
-    return True
+    return 0
 
 
 _compiled = []
@@ -163,7 +168,7 @@ def _compile():
     def signature(nb):
         # An explicit signature: a call with other types raises TypeError before it runs.
         vector, matrix = nb.float64[::1], nb.float64[:, ::1]
-        return nb.boolean(vector, vector, vector, vector, vector, vector, vector, matrix,
+        return nb.int64(vector, vector, vector, vector, vector, vector, vector, matrix,
                           vector, matrix, matrix, matrix, nb.int64[::1], matrix, matrix,
                           nb.boolean, vector, nb.boolean[::1])
     return kernel.compile_loop(_outputs, signature)

@@ -140,16 +140,18 @@ class ThrusterBank:
         rejected = self._accept(index, value, now_s, 'voltage' if voltage else 'thrust')
         if rejected:
             return rejected
-        limit = (self.max_voltage_V if voltage else self.max_thrust_N)[index]
-        if self.voltage_mode[index] and not voltage:
+        # (Python floats: numpy scalar arithmetic costs more than a command's whole work)
+        limit = float((self.max_voltage_V if voltage else self.max_thrust_N)[index])
+        if not voltage and self.voltage_mode[index]:
             # Continue from the thrust the held voltage is expected to give.
             self.desired_thrust_N[index] = float(
                 self.curves[index].thrust_for_voltage(self.voltage_V[index]))
         self.voltage_mode[index] = voltage
         self.command[index] = value
         self.target[index] = min(max(value, -limit), limit)
-        self.saturated[index] = abs(value) > limit
-        return CommandResult(True, bool(self.saturated[index]))
+        saturated = abs(value) > limit
+        self.saturated[index] = saturated
+        return CommandResult(True, saturated)
 
     def command_thrust(self, index: int, thrust_N: float, now_s: float) -> CommandResult:
         """Ask thruster ``index`` for a thrust (N); saturated to max_thrust_N (eq. 12)."""
@@ -168,13 +170,14 @@ class ThrusterBank:
 
     def _watchdog(self, now_s: float) -> None:
         stale = (now_s - self.last_command_s) > self.cmd_timeout_s
-        newly = stale & ~self.stale & self.voltage_mode
-        for index in np.flatnonzero(newly):
-            # A stale voltage command becomes a thrust ramp from the thrust it gives.
-            self.desired_thrust_N[index] = float(
-                self.curves[index].thrust_for_voltage(self.voltage_V[index]))
-        self.voltage_mode &= ~stale
-        self.command[stale] = 0.0
+        if stale.any():     # (mostly none is: nothing to do then)
+            newly = stale & ~self.stale & self.voltage_mode
+            for index in np.flatnonzero(newly):
+                # A stale voltage command becomes a thrust ramp from the thrust it gives.
+                self.desired_thrust_N[index] = float(
+                    self.curves[index].thrust_for_voltage(self.voltage_V[index]))
+            self.voltage_mode &= ~stale
+            self.command[stale] = 0.0
         self.stale = stale
 
     def _saturate(self) -> None:
@@ -211,7 +214,8 @@ class ThrusterBank:
         if any_disabled:
             voltages[:, disabled] = 0.0
             self.desired_thrust_N[disabled] = 0.0
-        self.rate_limited &= ~open_loop & self.enabled
+        if any_open or any_disabled:
+            self.rate_limited &= ~open_loop & self.enabled
         try:
             if self.stepper is not None:
                 if self.supply is None:
