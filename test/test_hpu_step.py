@@ -251,3 +251,31 @@ def test_outputs_refuse_a_non_finite_voltage_and_take_lists_and_scalars(quantum,
     with pytest.raises(CommandError, match=r'voltage_V is not finite for thruster index\(es\) '
                                            r'\[3\]'):
         model.outputs(state, bad)
+
+
+@pytest.mark.parametrize('compiled', BOTH_PATHS)
+def test_outputs_of_a_strided_state_are_those_of_its_copy_and_a_short_one_is_refused(
+        quantum, compiled):
+    """A state of strided views gives the outputs of its contiguous copy; one thruster short
+    raises a ValueError, and the compiled call (which indexes without bounds checks) also
+    refuses an HPU array of another length, with StateError."""
+    model = _model(quantum, compiled)
+    state = model.initial_state()
+    model.step(state, VOLTAGES, substeps=40)
+    wide = np.zeros((3, 2 * model.count))
+    wide[1, ::2] = state.thrusters.spool_position_m
+    strided = state.copy()
+    strided.thrusters.spool_position_m = wide[1, ::2]
+    assert not strided.thrusters.spool_position_m.flags.c_contiguous
+    np.testing.assert_array_equal(strided.thrusters.spool_position_m,
+                                  state.thrusters.spool_position_m)
+    _assert_same_outputs(model.outputs(strided, VOLTAGES), model.numpy_outputs(state, VOLTAGES))
+    short = state.copy()
+    short.thrusters.load_pressure_Pa = short.thrusters.load_pressure_Pa[:-1].copy()
+    with pytest.raises(ValueError):
+        model.outputs(short, VOLTAGES)
+    if compiled:
+        other = state.copy()
+        other.supply_pressure_Pa = np.zeros(2)
+        with pytest.raises(StateError):
+            model.outputs(other, VOLTAGES)
