@@ -41,7 +41,7 @@ from ..layout import ThrusterMount, VehicleLayout
 from ..physics.control_curve import curve_for
 from ..physics.hpu import HpuParameters, SuppliedThrusterModel
 from ..physics.model import ThrusterOutputs
-from ..physics.thruster_bank import CommandResult, ThrusterBank
+from ..physics.thruster_bank import ACCEPTED, CommandResult, ThrusterBank
 from .telemetry import (FIELD_INDEX, hpu_row, hydraulics_table, joint_command_index,
                         stale_mask)
 from .timing import PhysicsGrid
@@ -306,7 +306,7 @@ class FleetSystem:
         self._store(kind, index, value, time_ns)
         limit = float((self.bank.max_voltage_V if kind == 'voltage'
                        else self.bank.max_thrust_N)[index])
-        return CommandResult(True, abs(value) > limit)
+        return ACCEPTED[abs(value) > limit]
 
     def live_command_time(self, arrival_ns: int) -> int:
         """The time a live command arriving at ``arrival_ns`` is stored (and recorded) with.

@@ -21,7 +21,7 @@ from .control_curve import ControlCurve, InverseSteadyCurve
 from .model import CommandError, HydraulicThrusterModel, ThrusterOutputs, _clip
 from .parameters import ThrusterParameters
 
-__all__ = ['CommandResult', 'ThrusterBank']
+__all__ = ['ACCEPTED', 'CommandResult', 'ThrusterBank']
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,10 @@ class CommandResult:
     accepted: bool
     saturated: bool = False
     reason: str = ''
+
+
+#: The results of an accepted command, by whether it was saturated (frozen: shared).
+ACCEPTED = {False: CommandResult(True, False), True: CommandResult(True, True)}
 
 
 class ThrusterBank:
@@ -151,7 +155,7 @@ class ThrusterBank:
         self.target[index] = min(max(value, -limit), limit)
         saturated = abs(value) > limit
         self.saturated[index] = saturated
-        return CommandResult(True, saturated)
+        return ACCEPTED[saturated]
 
     def command_thrust(self, index: int, thrust_N: float, now_s: float) -> CommandResult:
         """Ask thruster ``index`` for a thrust (N); saturated to max_thrust_N (eq. 12)."""
