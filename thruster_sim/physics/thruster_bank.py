@@ -94,6 +94,7 @@ class ThrusterBank:
         self.stale = np.ones(n, dtype=bool)       # no command within cmd_timeout_s
         self.rejected = np.zeros(n, dtype=np.int64)
         self._curve_groups = self._group_curves()
+        self._step_counts: dict[int, np.ndarray] = {}   # steps -> [[1], ..., [steps]]
 
     def _group_curves(self) -> list[tuple[ControlCurve, np.ndarray]]:
         groups: dict[int, tuple[ControlCurve, list[int]]] = {}
@@ -187,7 +188,8 @@ class ThrusterBank:
     def _saturate(self) -> None:
         # The limits may have changed since the command came (max_thrust_N set at run time):
         # a held command is saturated to the limit as it is now (eqs. 11, 12).
-        limit = np.where(self.voltage_mode, self.max_voltage_V, self.max_thrust_N)
+        limit = (np.where(self.voltage_mode, self.max_voltage_V, self.max_thrust_N)
+                 if self.voltage_mode.any() else self.max_thrust_N)
         np.minimum(np.maximum(self.command, -limit), limit, out=self.target)
         self.saturated = np.abs(self.command) > limit
 
@@ -198,7 +200,10 @@ class ThrusterBank:
         if steps <= 0:
             return
         # The rate limit of eq. (15), applied at every physics step: d_k = d_0 + clip(...).
-        k = np.arange(1, steps + 1)[:, None]
+        k = self._step_counts.get(steps)
+        if k is None:
+            k = self._step_counts[steps] = np.arange(1, steps + 1)[:, None]
+            k.flags.writeable = False
         reach = self.max_rate_N_per_s * self.physics_dt_s * k
         ramp = self.desired_thrust_N + _clip(self.target - self.desired_thrust_N, reach)
         # Whether the last step was held back by the rate limit: a property of the state
