@@ -17,11 +17,11 @@ from typing import Sequence
 
 import numpy as np
 
-from .control_curve import ControlCurve
+from .control_curve import ControlCurve, InverseSteadyCurve
 from .model import CommandError, HydraulicThrusterModel, ThrusterOutputs, _clip
 from .parameters import ThrusterParameters
 
-__all__ = ['CommandResult', 'ThrusterBank']
+__all__ = ['ACCEPTED', 'CommandResult', 'ThrusterBank']
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,10 @@ class CommandResult:
     accepted: bool
     saturated: bool = False
     reason: str = ''
+
+
+#: The results of an accepted command, by whether it was saturated (frozen: shared).
+ACCEPTED = {False: CommandResult(True, False), True: CommandResult(True, True)}
 
 
 class ThrusterBank:
@@ -90,12 +94,34 @@ class ThrusterBank:
         self.stale = np.ones(n, dtype=bool)       # no command within cmd_timeout_s
         self.rejected = np.zeros(n, dtype=np.int64)
         self._curve_groups = self._group_curves()
+        self._step_counts: dict[int, np.ndarray] = {}   # steps -> [[1], ..., [steps]]
 
     def _group_curves(self) -> list[tuple[ControlCurve, np.ndarray]]:
         groups: dict[int, tuple[ControlCurve, list[int]]] = {}
         for index, curve in enumerate(self.curves):
             groups.setdefault(id(curve), (curve, []))[1].append(index)
+        # Every thruster on an InverseSteadyCurve: its coefficients as (N,) rows, so that
+        # all columns are evaluated in one pass, with the curve's own operations.
+        self._inverse_steady = None
+        if all(type(c) is InverseSteadyCurve for c in self.curves):
+            self._inverse_steady = tuple(np.array([getattr(c, name) for c in self.curves])
+                                         for name in ('alpha_V_per_N', 'beta_V_per_sqrt_N',
+                                                      'max_thrust_N'))
         return [(curve, np.array(indices)) for curve, indices in groups.values()]
+
+    def _voltages(self, ramp: np.ndarray) -> np.ndarray:
+        """u_v = f(T) of every thruster's curve for the (k, N) desired thrusts ``ramp``."""
+        if self._inverse_steady is not None:
+            # InverseSteadyCurve.voltage_for_thrust, column by column in one pass
+            if not np.isfinite(ramp).all():
+                raise ValueError('thrust_N must be finite')
+            alpha, beta, largest = self._inverse_steady
+            root = np.sqrt(np.minimum(np.abs(ramp), largest))
+            return np.copysign((alpha * root + beta) * root, ramp)
+        voltages = np.empty_like(ramp)
+        for curve, columns in self._curve_groups:
+            voltages[:, columns] = curve.voltage_for_thrust(ramp[:, columns])
+        return voltages
 
     def set_curve(self, index: int, curve: ControlCurve) -> None:
         """Use another control function for thruster ``index``."""
@@ -119,16 +145,18 @@ class ThrusterBank:
         rejected = self._accept(index, value, now_s, 'voltage' if voltage else 'thrust')
         if rejected:
             return rejected
-        limit = (self.max_voltage_V if voltage else self.max_thrust_N)[index]
-        if self.voltage_mode[index] and not voltage:
+        # (Python floats: numpy scalar arithmetic costs more than a command's whole work)
+        limit = float((self.max_voltage_V if voltage else self.max_thrust_N)[index])
+        if not voltage and self.voltage_mode[index]:
             # Continue from the thrust the held voltage is expected to give.
             self.desired_thrust_N[index] = float(
                 self.curves[index].thrust_for_voltage(self.voltage_V[index]))
         self.voltage_mode[index] = voltage
         self.command[index] = value
         self.target[index] = min(max(value, -limit), limit)
-        self.saturated[index] = abs(value) > limit
-        return CommandResult(True, bool(self.saturated[index]))
+        saturated = abs(value) > limit
+        self.saturated[index] = saturated
+        return ACCEPTED[saturated]
 
     def command_thrust(self, index: int, thrust_N: float, now_s: float) -> CommandResult:
         """Ask thruster ``index`` for a thrust (N); saturated to max_thrust_N (eq. 12)."""
@@ -163,19 +191,21 @@ class ThrusterBank:
 
     def _watchdog(self, now_s: float) -> None:
         stale = (now_s - self.last_command_s) > self.cmd_timeout_s
-        newly = stale & ~self.stale & self.voltage_mode
-        for index in np.flatnonzero(newly):
-            # A stale voltage command becomes a thrust ramp from the thrust it gives.
-            self.desired_thrust_N[index] = float(
-                self.curves[index].thrust_for_voltage(self.voltage_V[index]))
-        self.voltage_mode &= ~stale
-        self.command[stale] = 0.0
+        if stale.any():     # (mostly none is: nothing to do then)
+            newly = stale & ~self.stale & self.voltage_mode
+            for index in np.flatnonzero(newly):
+                # A stale voltage command becomes a thrust ramp from the thrust it gives.
+                self.desired_thrust_N[index] = float(
+                    self.curves[index].thrust_for_voltage(self.voltage_V[index]))
+            self.voltage_mode &= ~stale
+            self.command[stale] = 0.0
         self.stale = stale
 
     def _saturate(self) -> None:
         # The limits may have changed since the command came (max_thrust_N set at run time):
         # a held command is saturated to the limit as it is now (eqs. 11, 12).
-        limit = np.where(self.voltage_mode, self.max_voltage_V, self.max_thrust_N)
+        limit = (np.where(self.voltage_mode, self.max_voltage_V, self.max_thrust_N)
+                 if self.voltage_mode.any() else self.max_thrust_N)
         np.minimum(np.maximum(self.command, -limit), limit, out=self.target)
         self.saturated = np.abs(self.command) > limit
 
@@ -186,16 +216,17 @@ class ThrusterBank:
         if steps <= 0:
             return
         # The rate limit of eq. (15), applied at every physics step: d_k = d_0 + clip(...).
-        k = np.arange(1, steps + 1)[:, None]
+        k = self._step_counts.get(steps)
+        if k is None:
+            k = self._step_counts[steps] = np.arange(1, steps + 1)[:, None]
+            k.flags.writeable = False
         reach = self.max_rate_N_per_s * self.physics_dt_s * k
         ramp = self.desired_thrust_N + _clip(self.target - self.desired_thrust_N, reach)
         # Whether the last step was held back by the rate limit: a property of the state
         # reached, whatever the steps were split into.
         before_last = ramp[-2] if steps > 1 else self.desired_thrust_N
         self.rate_limited = np.abs(self.target - before_last) > reach[0] * (1 + 1e-12)
-        voltages = np.empty_like(ramp)
-        for curve, columns in self._curve_groups:
-            voltages[:, columns] = curve.voltage_for_thrust(ramp[:, columns])
+        voltages = self._voltages(ramp)
         open_loop, disabled = self.voltage_mode, ~self.enabled
         # (masked assignments only where needed: each costs more than the arithmetic here)
         any_open, any_disabled = bool(open_loop.any()), bool(disabled.any())
@@ -208,7 +239,8 @@ class ThrusterBank:
         if any_disabled:
             voltages[:, disabled] = 0.0
             self.desired_thrust_N[disabled] = 0.0
-        self.rate_limited &= ~open_loop & self.enabled
+        if any_open or any_disabled:
+            self.rate_limited &= ~open_loop & self.enabled
         try:
             if self.stepper is not None:
                 if self.supply is None:
