@@ -148,8 +148,10 @@ def no_process_outlives_its_test():
     yield
     rosutil = sys.modules.get('rosutil')
     for process in (rosutil.Process.running - before) if rosutil else ():
+        alive = process.popen.poll() is None       # else the test waited for it itself
         process.kill()
-        warnings.warn(f'{process.log.name}: still running after its test, killed')
+        if alive:
+            warnings.warn(f'{process.log.name}: still running after its test, killed')
 
 
 @pytest.fixture

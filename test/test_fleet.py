@@ -157,12 +157,16 @@ def test_nan_and_inf_are_rejected_and_the_last_command_holds(quantum):
     start = now_s()
     stream(quantum, Float64, thrust_command(['hfr'], 2000.0), duration_s=1.0)
     before = int(values(status_after(quantum, 'hfr', start))['rejected_commands'])
+    # The wait for that 1 Hz status may outlast cmd_timeout_s (0.5 s) on a busy machine:
+    # 2000 N again just before the bad ones, so that the hold is the last good command's.
+    stream(quantum, Float64, thrust_command(['hfr'], 2000.0), duration_s=0.1)
     since = now_s()
     sent = sum(stream(quantum, Float64, thrust_command(['hfr'], bad), duration_s=0.1)
                for bad in (math.nan, math.inf, -math.inf))   # 0.3 s: within cmd_timeout_s
     end = quantum.published_s['thrusters/hfr/cmd_thrust']
     hydraulics = quantum.window('thrusters/hfr/hydraulics', since, end)
-    assert all(h.data[FIELD['desired_thrust_N']] == 2000.0 for h in hydraulics)
+    held = [h.data[FIELD['desired_thrust_N']] for h in hydraulics]
+    assert held and all(v == 2000.0 for v in held), held
     assert all(math.isfinite(v) for h in hydraulics for v in h.data)
 
     def counted():
