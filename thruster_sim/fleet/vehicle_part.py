@@ -269,7 +269,8 @@ class VehiclePart:
 
     def _compiled_for(self, model):
         """(loop, K_Q table, K_T table) for a plain compiled thruster model, ('supplied',
-        loop) for a compiled supplied one, or False; the loads' rows of the maps set."""
+        loop) for a compiled supplied one, or False; the loads' rows and the four-quadrant
+        flag of the maps set."""
         from ..physics.hpu import SuppliedThrusterModel
         from ..physics.model import HydraulicThrusterModel
         from ..vehicle import coupling
@@ -281,6 +282,7 @@ class VehiclePart:
                 return False
             self._maps[19] = self._reaction_sign * model.thruster_model.torque_per_w2
             self._maps[20] = model.thruster_model.thrust_per_w2
+            self._maps[21, 0] = coupling.scales_differ(model._kq_table, model._kt_table)
             return 'supplied', loop
         if (type(model) is not HydraulicThrusterModel or not model.compiled
                 or not self.model.compiled or model._ka_mask.any()):
@@ -294,6 +296,7 @@ class VehiclePart:
             kq_table = kt_table = coupling.constant_table(model.count)
         self._maps[18] = model.thrust_per_w2
         self._maps[19] = self._reaction_sign * model.torque_per_w2
+        self._maps[21, 0] = coupling.scales_differ(kq_table, kt_table)
         return loop, kq_table, kt_table
 
     def reset(self) -> None:

@@ -241,6 +241,14 @@ _INFLOW = 32
 def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h, table,
                    four_quadrant, loads, sums, thrust_table,
                    accumulate):  # pragma: no cover - compiled
+    """``_coupled_rows`` over every row of ``voltages`` (its docstring says the rest)."""
+    _coupled_rows(x, p, w, ps_arr, qc_arr, voltages, 0, voltages.shape[0], repeat, tarr, harr,
+                  index, h, table, four_quadrant, loads, sums, thrust_table, accumulate)
+
+
+def _coupled_rows(x, p, w, ps_arr, qc_arr, voltages, first, stop, repeat, tarr, harr, index, h,
+                  table, four_quadrant, loads, sums, thrust_table,
+                  accumulate):  # pragma: no cover - compiled, inlined
     """Advance thrusters and their HPUs together in place, group by group (hpu.py, eqs. 1-6).
 
     ``tarr`` stacks COEFFICIENTS, THRUSTER_SUPPLY_COEFFICIENTS, THRUSTER_CONTROLS, the
@@ -254,7 +262,9 @@ def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index,
     coefficients).  With ``accumulate``, each thruster's thrust and propeller torque at
     each step's start (eqs. 6-7: ``loads`` rows 0 and 1 times omega |omega|, with
     four_quadrant scaled by ``thrust_table``'s and ``table``'s K(J)/K(0)) are added to
-    ``sums`` (2N: thrusts, then torques); without, those three are not read.
+    ``sums`` (2N: thrusts, then torques); without, those three are not read.  Only the
+    rows ``first`` to ``stop`` (excluded) of ``voltages`` are stepped: a caller stepping a
+    block of rows makes no view of them (each view costs an atomic reference count).
     """
     # Rows are indexed in place, without views: numba counts references to every view it
     # makes, an atomic operation each, which would cost more than a fleet of eight's step.
@@ -277,7 +287,7 @@ def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index,
             tarr[_AP, i] = tarr[_EFF, i] * tarr[_A_P, i]
             tarr[_KQ, i] = tarr[_G_KQ, i] * ratio
             tarr[_KC, i] = g_kc / ratio
-        for row in range(voltages.shape[0]):
+        for row in range(first, stop):
             for j in range(start, end):
                 i = index[groups + 1 + j]
                 u_max, current_max = tarr[_U_MAX, i], tarr[_CURRENT_MAX, i]
@@ -474,7 +484,9 @@ def _compile_coupled():
     four_quadrant_kernel()      # the compiled _quadrant_scale the loop calls by name
     arguments = (vector, vector, vector, vector, vector, matrix, numba.int64, matrix, matrix,
                  index, numba.float64, matrix)
-    # The entries call the steps by their global name: numba resolves it to the compiled one.
+    # The entries call the steps by their global name: numba resolves it to the compiled one
+    # (the rows inlined into the steps: one call, as before the split).
+    globals()['_coupled_rows'] = numba.njit(inline='always', nogil=True)(_coupled_rows)
     steps = numba.njit(numba.void(*arguments, numba.boolean, matrix, vector, matrix,
                                   numba.boolean), cache=True, nogil=True)(_coupled_steps)
     globals()['_coupled_steps'] = steps
@@ -491,8 +503,10 @@ def _compile_four_quadrant():
         return None
     import numba
     vector, matrix = numba.float64[::1], numba.float64[:, ::1]
+    # inlined where called: a call (its table argument) costs as much as the scale itself,
+    # and the coupled loops make three a thruster and physics step
     scale = numba.njit(numba.float64(numba.float64, numba.float64, matrix, numba.int64),
-                       cache=True, nogil=True)(_quadrant_scale)
+                       cache=True, nogil=True, inline='always')(_quadrant_scale)
     # The loop calls the scale by its global name: numba resolves it to the compiled one.
     globals()['_quadrant_scale'] = scale
     globals()['_propeller_loads'] = numba.njit(inline='always', nogil=True)(_propeller_loads)

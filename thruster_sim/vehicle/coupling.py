@@ -21,7 +21,8 @@ import numpy as np
 from ..physics import kernel as thruster_kernel
 from . import kernel as vehicle_kernel
 
-__all__ = ['available', 'coupled_step', 'maps_rows', 'supplied_step', 'work_size']
+__all__ = ['available', 'coupled_step', 'maps_rows', 'scales_differ', 'supplied_step',
+           'work_size']
 
 # ``work`` (one vector a vehicle, kept between calls): hold (4: physics steps since the
 # vehicle's last step on the grid, physics steps summed since it or a reset, physics steps
@@ -30,8 +31,11 @@ __all__ = ['available', 'coupled_step', 'maps_rows', 'supplied_step', 'work_size
 # vehicle kernel's scratch.  ``maps`` (21, N): G^T (6 rows: V_A = G nu), the body wrench of
 # unit thrusts (6) and of unit axial torques (6), then thrust_per_w2 and torque_per_w2
 # times the reaction sign (2), then (the HPU's loop) thrust_per_w2 without the fault
-# factor (1).  Few arguments: numba's dispatch costs per argument.
+# factor (1), then in column 0 the four-quadrant flag (1: ``scales_differ`` of the tables,
+# found once by the caller, not by a pass over the tables at every call).  Few arguments:
+# numba's dispatch costs per argument.
 _TAU, _INFLOW = 4, 10
+_FLAG_ROW = 21
 _THRUST_FACTOR = thruster_kernel.THRUST_FACTOR_ROW
 
 
@@ -42,7 +46,7 @@ def work_size(count: int) -> int:
 
 def maps_rows() -> int:
     """Rows of the ``maps`` matrix."""
-    return 21
+    return 22
 
 
 def _finite(voltages):  # pragma: no cover - compiled
@@ -54,9 +58,10 @@ def _finite(voltages):  # pragma: no cover - compiled
     return True
 
 
-def _scales_differ(kq_table, kt_table):  # pragma: no cover - compiled, inlined
+def scales_differ(kq_table, kt_table) -> bool:
     """False for tables of ones (constant_table, the paper's constant coefficients): their
-    scale is skipped, the same numbers as multiplying by 1.0 (as physics.kernel's loops)."""
+    scale is skipped, the same numbers as multiplying by 1.0 (as physics.kernel's loops).
+    The value for row 21 of ``maps``."""
     if kq_table.shape[0] != 4 or kt_table.shape[0] != 4:
         return True
     for i in range(kq_table.shape[1]):
@@ -66,7 +71,7 @@ def _scales_differ(kq_table, kt_table):  # pragma: no cover - compiled, inlined
     return False
 
 
-def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled
+def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled, inlined
     """V_A = G nu (no current: nu_r = nu) of every thruster into the held V_A of ``work``."""
     for i in range(maps.shape[1]):
         va = 0.0
@@ -75,9 +80,12 @@ def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled
         work[_INFLOW + i] = va
 
 
-def _vehicle_update(maps, vstate, vcoef, work, held, h):  # pragma: no cover - compiled
+def _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held,
+                    h):  # pragma: no cover - compiled, inlined
     """The mean body wrench of the ``held`` physics steps summed in ``work`` into its tau,
-    one RK4 step of the vehicle over them, the sums cleared, V_A of the new state held."""
+    one RK4 step of the vehicle over them, the sums cleared, V_A of the new state held.
+    ``tau`` and ``scratch`` are the views of ``work``'s tau and the vehicle kernel's scratch,
+    made once a call by the loop (a view costs an atomic reference count)."""
     count = maps.shape[1]
     sums = _INFLOW + count
     # the wrench in locals: a sum in ``work`` would be stored and reloaded at every term
@@ -95,8 +103,7 @@ def _vehicle_update(maps, vstate, vcoef, work, held, h):  # pragma: no cover - c
         work[sums + count + i] = 0.0
     work[_TAU], work[_TAU + 1], work[_TAU + 2] = t0, t1, t2
     work[_TAU + 3], work[_TAU + 4], work[_TAU + 5] = t3, t4, t5
-    _vehicle_step(vstate, work[_TAU:_TAU + 6], vcoef, work[sums + 2 * count:], work[3],
-                  h * held, 1)
+    _vehicle_step(vstate, tau, vcoef, scratch, work[3], h * held, 1)
     _held_advance_speeds(maps, vstate, work)
 
 
@@ -117,7 +124,8 @@ def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, v
     rows = voltages.shape[0]
     ratio = int(work[2])
     phase, held = int(work[0]), int(work[1])
-    four_quadrant = _scales_differ(kq_table, kt_table)
+    four_quadrant = maps[_FLAG_ROW, 0] != 0.0
+    tau, scratch = work[_TAU:_TAU + 6], work[sums + 2 * count:]
     row = 0
     while row < rows:
         if held == 0:
@@ -167,7 +175,7 @@ def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, v
         phase += block
         held += block
         if phase == ratio:
-            _vehicle_update(maps, vstate, vcoef, work, held, h)
+            _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held, h)
             phase = held = 0
     work[0], work[1] = phase, held
     return True
@@ -179,7 +187,7 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
     vehicle each time a vehicle step is complete; False (nothing done) for a voltage that
     is not finite.
 
-    The arguments of ``physics.kernel._coupled_steps`` (row 32 of ``tarr``, V_A, is written
+    The arguments of ``physics.kernel._coupled_rows`` (row 32 of ``tarr``, V_A, is written
     here) and of ``_loop``; ``maps`` rows 18-19: the thrust fault factor (row
     THRUST_FACTOR_ROW of ``tarr``) times thrust_per_w2 (row 20), written here, and
     torque_per_w2 times the reaction sign.
@@ -197,8 +205,9 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
     phase, held = int(work[0]), int(work[1])
     # A table of ones scales by exactly 1.0: the kernel's torque with this flag is the same
     # as with its own (found from the K_Q table alone).
-    four_quadrant = _scales_differ(kq_table, kt_table)
+    four_quadrant = maps[_FLAG_ROW, 0] != 0.0
     loads, sum_row = maps[18:20], work[sums:sums + 2 * count]
+    tau, scratch = work[_TAU:_TAU + 6], work[sums + 2 * count:]
     row = 0
     while row < rows:
         if held == 0:
@@ -208,13 +217,13 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
             va_row[i] = work[_INFLOW + i]
         # the thrusters and their supply lines over the block at V_A held, one physics step
         # a row; the thrust and torque at each step's start (eqs. 6-7) join the sums
-        _supplied_steps(x, p, w, ps, qc, voltages[row:row + block], 1, tarr, harr, index, h,
-                        kq_table, four_quadrant, loads, sum_row, kt_table, True)
+        _supplied_rows(x, p, w, ps, qc, voltages, row, row + block, 1, tarr, harr, index, h,
+                       kq_table, four_quadrant, loads, sum_row, kt_table, True)
         row += block
         phase += block
         held += block
         if phase == ratio:
-            _vehicle_update(maps, vstate, vcoef, work, held, h)
+            _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held, h)
             phase = held = 0
     work[0], work[1] = phase, held
     return True
@@ -223,14 +232,13 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
 _scale = thruster_kernel._quadrant_scale
 _heun_stage = thruster_kernel._heun_stage
 _vehicle_step = vehicle_kernel.step_one
-_supplied_steps = thruster_kernel._coupled_steps
+_supplied_rows = thruster_kernel._coupled_rows
 _compiled = []
 _compiled_supplied = []
 
 
 def _compile():
-    global _scale, _heun_stage, _scales_differ, _finite, _held_advance_speeds
-    global _vehicle_update
+    global _scale, _heun_stage, _finite, _held_advance_speeds, _vehicle_update, _vehicle_step
     if not (thruster_kernel.available() and vehicle_kernel.available()):
         return None
     import numba
@@ -242,18 +250,20 @@ def _compile():
                         inline='always')(thruster_kernel._quadrant_scale.py_func
                                          if hasattr(thruster_kernel._quadrant_scale, 'py_func')
                                          else thruster_kernel._quadrant_scale)
-    # called once a vehicle step, not a physics step: plain calls
     _finite = numba.njit(inline='always', nogil=True)(_finite)
-    _scales_differ = numba.njit(inline='always', nogil=True)(_scales_differ)
-    _held_advance_speeds = numba.njit(cache=True, nogil=True)(_held_advance_speeds)
-    _vehicle_update = numba.njit(cache=True, nogil=True)(_vehicle_update)
+    # Once a vehicle step, inlined too: a call passes each array as its parts (pointer,
+    # shape, strides, ...), which cost a vehicle step as much as its RK4 arithmetic.  The
+    # vehicle kernel's step with its checks (a wrench that is not finite: no step), inlined.
+    _vehicle_step = numba.njit(inline='always', nogil=True)(vehicle_kernel._step_one)
+    _held_advance_speeds = numba.njit(inline='always', nogil=True)(_held_advance_speeds)
+    _vehicle_update = numba.njit(inline='always', nogil=True)(_vehicle_update)
     signature = numba.boolean(vector, vector, vector, matrix, matrix, vector, f64, matrix,
                               matrix, matrix, vector, vector, vector, f64)
     return numba.njit(signature, cache=True, nogil=True)(_loop)
 
 
 def _compile_supplied():
-    global _supplied_steps
+    global _supplied_rows
     if coupled_step() is None:
         return None
     if thruster_kernel.coupled_kernel() is None:
@@ -261,11 +271,11 @@ def _compile_supplied():
     import numba
     f64 = numba.float64
     vector, matrix = f64[::1], f64[:, ::1]
-    # The coupled kernel's steps inlined into the loop (called by their global name): a
+    # The coupled kernel's rows inlined into the loop (called by their global name): a
     # call would cost a vehicle step more than its thrusters' physics steps (its argument
     # list), and the constant accumulate flag folds away.
-    steps = thruster_kernel._coupled_steps
-    _supplied_steps = numba.njit(inline='always', nogil=True)(getattr(steps, 'py_func', steps))
+    rows = thruster_kernel._coupled_rows
+    _supplied_rows = numba.njit(inline='always', nogil=True)(getattr(rows, 'py_func', rows))
     signature = numba.boolean(vector, vector, vector, vector, vector, matrix, matrix, matrix,
                               numba.int64[::1], f64, matrix, matrix, matrix, vector, vector,
                               vector, f64)
