@@ -242,12 +242,12 @@ def _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index,
                    four_quadrant, loads, sums, thrust_table,
                    accumulate):  # pragma: no cover - compiled
     """``_coupled_rows`` over every row of ``voltages`` (its docstring says the rest)."""
-    _coupled_rows(x, p, w, ps_arr, qc_arr, voltages, 0, voltages.shape[0], repeat, tarr, harr,
-                  index, h, table, four_quadrant, loads, sums, thrust_table, accumulate)
+    _coupled_rows(x, p, w, ps_arr, qc_arr, voltages, 0, voltages.shape[0], True, repeat, tarr,
+                  harr, index, h, table, four_quadrant, loads, sums, thrust_table, accumulate)
 
 
-def _coupled_rows(x, p, w, ps_arr, qc_arr, voltages, first, stop, repeat, tarr, harr, index, h,
-                  table, four_quadrant, loads, sums, thrust_table,
+def _coupled_rows(x, p, w, ps_arr, qc_arr, voltages, first, stop, faults, repeat, tarr, harr,
+                  index, h, table, four_quadrant, loads, sums, thrust_table,
                   accumulate):  # pragma: no cover - compiled, inlined
     """Advance thrusters and their HPUs together in place, group by group (hpu.py, eqs. 1-6).
 
@@ -264,7 +264,9 @@ def _coupled_rows(x, p, w, ps_arr, qc_arr, voltages, first, stop, repeat, tarr, 
     four_quadrant scaled by ``thrust_table``'s and ``table``'s K(J)/K(0)) are added to
     ``sums`` (2N: thrusts, then torques); without, those three are not read.  Only the
     rows ``first`` to ``stop`` (excluded) of ``voltages`` are stepped: a caller stepping a
-    block of rows makes no view of them (each view costs an atomic reference count).
+    block of rows makes no view of them (each view costs an atomic reference count).  With
+    ``faults``, the coefficients with the faults in force are found first (rows _CIC, _AP,
+    _KQ, _KC of ``tarr``); without, those of an earlier call of the same faults are used.
     """
     # Rows are indexed in place, without views: numba counts references to every view it
     # makes, an atomic operation each, which would cost more than a fleet of eight's step.
@@ -279,7 +281,7 @@ def _coupled_rows(x, p, w, ps_arr, qc_arr, voltages, first, stop, repeat, tarr, 
         p_set, cap, leak, demand = harr[7, g], harr[8, g], harr[9, g], harr[10, g]
         ideal = harr[11, g] != 0.0
         v_pump = v_thr = v_other = v_leak = v_relief = v_makeup = 0.0
-        for j in range(start, end):
+        for j in range(start if faults else end, end):
             # the coefficients with the faults in force, once per call
             i = index[groups + 1 + j]
             g_kc, g_cic, ratio = tarr[_G_KC, i], tarr[_G_CIC, i], tarr[_RATIO, i]

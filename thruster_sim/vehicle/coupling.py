@@ -217,8 +217,9 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
             va_row[i] = work[_INFLOW + i]
         # the thrusters and their supply lines over the block at V_A held, one physics step
         # a row; the thrust and torque at each step's start (eqs. 6-7) join the sums
-        _supplied_rows(x, p, w, ps, qc, voltages, row, row + block, 1, tarr, harr, index, h,
-                       kq_table, four_quadrant, loads, sum_row, kt_table, True)
+        # the coefficients with the faults in force: found in the call's first block only
+        _supplied_rows(x, p, w, ps, qc, voltages, row, row + block, row == 0, 1, tarr, harr,
+                       index, h, kq_table, four_quadrant, loads, sum_row, kt_table, True)
         row += block
         phase += block
         held += block
