@@ -225,6 +225,9 @@ def test_compiled_step_with_the_hpu_equals_the_reference(quantum, curve, propell
             system.command_thrust(index, float(thrust), 0)
         snapshots = system.advance_to(1500 * MS)
         system.supply.set_thruster_fault(1, 'thrust_loss', 0.3)   # read at every call
+        # the faulted coefficients (eqs. 2-5) are found once a call, not once a vehicle step
+        system.supply.set_thruster_fault(2, 'leakage_factor', 3.0)
+        system.supply.set_thruster_fault(4, 'efficiency_loss', 0.4)
         snapshots += system.advance_to(3000 * MS)
         assert (part._compiled[0] == 'supplied') if compiled else part._compiled is False
         results.append((snapshots, system.supply.totals.copy()))
