@@ -27,8 +27,7 @@ __all__ = ['available', 'coupled_step', 'maps_rows', 'scales_differ', 'supplied_
 # ``work`` (one vector a vehicle, kept between calls): hold (4: physics steps since the
 # vehicle's last step on the grid, physics steps summed since it or a reset, physics steps
 # per vehicle step, the time the sums started), tau (6: the last vehicle step's body
-# wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster), the
-# vehicle kernel's scratch.  ``maps`` (21, N): G^T (6 rows: V_A = G nu), the body wrench of
+# wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster).  ``maps`` (21, N): G^T (6 rows: V_A = G nu), the body wrench of
 # unit thrusts (6) and of unit axial torques (6), then thrust_per_w2 and torque_per_w2
 # times the reaction sign (2), then (the HPU's loop) thrust_per_w2 without the fault
 # factor (1), then in column 0 the four-quadrant flag (1: ``scales_differ`` of the tables,
@@ -41,7 +40,7 @@ _THRUST_FACTOR = thruster_kernel.THRUST_FACTOR_ROW
 
 def work_size(count: int) -> int:
     """Length of the ``work`` vector for ``count`` thrusters."""
-    return _INFLOW + 3 * count + vehicle_kernel.SCRATCH_SIZE
+    return _INFLOW + 3 * count
 
 
 def maps_rows() -> int:
@@ -80,12 +79,11 @@ def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled, in
         work[_INFLOW + i] = va
 
 
-def _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held,
-                    h):  # pragma: no cover - compiled, inlined
+def _vehicle_update(maps, vstate, vcoef, work, tau, held, h):  # pragma: no cover - compiled
     """The mean body wrench of the ``held`` physics steps summed in ``work`` into its tau,
     one RK4 step of the vehicle over them, the sums cleared, V_A of the new state held.
-    ``tau`` and ``scratch`` are the views of ``work``'s tau and the vehicle kernel's scratch,
-    made once a call by the loop (a view costs an atomic reference count)."""
+    ``tau`` is the view of ``work``'s tau, made once a call by the loop (a view costs an
+    atomic reference count)."""
     count = maps.shape[1]
     sums = _INFLOW + count
     # the wrench in locals: a sum in ``work`` would be stored and reloaded at every term
@@ -103,7 +101,7 @@ def _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held,
         work[sums + count + i] = 0.0
     work[_TAU], work[_TAU + 1], work[_TAU + 2] = t0, t1, t2
     work[_TAU + 3], work[_TAU + 4], work[_TAU + 5] = t3, t4, t5
-    _vehicle_step(vstate, tau, vcoef, scratch, work[3], h * held, 1)
+    _vehicle_step(vstate, tau, vcoef, work[3], h * held, 1)
     _held_advance_speeds(maps, vstate, work)
 
 
@@ -125,7 +123,7 @@ def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, v
     ratio = int(work[2])
     phase, held = int(work[0]), int(work[1])
     four_quadrant = maps[_FLAG_ROW, 0] != 0.0
-    tau, scratch = work[_TAU:_TAU + 6], work[sums + 2 * count:]
+    tau = work[_TAU:_TAU + 6]
     row = 0
     while row < rows:
         if held == 0:
@@ -175,7 +173,7 @@ def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, v
         phase += block
         held += block
         if phase == ratio:
-            _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held, h)
+            _vehicle_update(maps, vstate, vcoef, work, tau, held, h)
             phase = held = 0
     work[0], work[1] = phase, held
     return True
@@ -207,7 +205,7 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
     # as with its own (found from the K_Q table alone).
     four_quadrant = maps[_FLAG_ROW, 0] != 0.0
     loads, sum_row = maps[18:20], work[sums:sums + 2 * count]
-    tau, scratch = work[_TAU:_TAU + 6], work[sums + 2 * count:]
+    tau = work[_TAU:_TAU + 6]
     row = 0
     while row < rows:
         if held == 0:
@@ -224,7 +222,7 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
         phase += block
         held += block
         if phase == ratio:
-            _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held, h)
+            _vehicle_update(maps, vstate, vcoef, work, tau, held, h)
             phase = held = 0
     work[0], work[1] = phase, held
     return True

@@ -129,7 +129,6 @@ class VehicleModel:
             self._weight, self._buoyancy, self._rg, self._rb, current_row)
         self.compiled = kernel.available() if compiled is None else bool(compiled)
         self._step_one = kernel.step_one if self.compiled else None
-        self._scratch = np.empty(kernel.SCRATCH_SIZE)
 
     # -- equations of motion ------------------------------------------------------------
 
@@ -214,8 +213,7 @@ class VehicleModel:
             # a code other than kernel.OK = 0) and raises TypeError for other dtypes or
             # layouts; then the checked path below runs and says what is wrong.
             try:
-                if not step_one(state, wrench, self._coefficients, self._scratch, time_s, dt_s,
-                                substeps):
+                if not step_one(state, wrench, self._coefficients, time_s, dt_s, substeps):
                     return state
             except TypeError:
                 pass
@@ -233,8 +231,8 @@ class VehicleModel:
         taus[...] = tau
         if self.compiled:
             work = states if states.flags.c_contiguous else np.ascontiguousarray(states)
-            kernel.step_many(work, taus, self._coefficients, self._scratch, float(time_s),
-                             float(dt_s), int(substeps))
+            kernel.step_many(work, taus, self._coefficients, float(time_s), float(dt_s),
+                             int(substeps))
             if work is not states:
                 states[...] = work
             return state

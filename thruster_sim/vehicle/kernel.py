@@ -3,16 +3,18 @@
 Why it exists: the numpy step (``dynamics.py``) spends about 170 us per 1 ms
 step in small-array operations, twenty times the eight thrusters' step; the
 fleet steps both at the physics rate.  This is the same arithmetic as
-``dynamics.VehicleModel._derivative`` written as scalar loops (about 1 us a
-step, ``bench/bench_vehicle.py``); the numpy path stays the reference
-(``test/test_vehicle.py`` checks both agree to rounding).
-``THRUSTER_SIM_NUMBA=0`` switches it off, as for the thruster kernel.
+``dynamics.VehicleModel._derivative`` written in scalars (the state, the four
+slopes and every intermediate in registers; ``bench/bench_vehicle.py``); the
+numpy path stays the reference (``test/test_vehicle.py`` checks both agree to
+rounding).  ``THRUSTER_SIM_NUMBA=0`` switches it off, as for the thruster kernel.
 
 Coefficient vector layout (``pack_coefficients``): M^-1, M_RB, M_A, the linear
 damping matrix (36 each, row-major), W, B, r_g, r_b, the current (velocity,
 ramp start, ramp duration), the number of quadratic damping terms, a flag
 (1.0) when the four matrices are diagonal (as most vehicles' are, the
-Quantum's too: the products then skip the zeros, half the cost of a step), then
+Quantum's too: the products then skip the zeros, half the cost of a step), a
+flag (1.0) when the quadratic terms are exactly X_u|u|, Y_v|v|, ..., N_r|r| in
+that order (the Quantum's: added without looking up their indices), then
 (i, j, k, value) per non-zero quadratic term.
 """
 
@@ -23,31 +25,45 @@ import os
 
 import numpy as np
 
-__all__ = ['OK', 'SCRATCH_SIZE', 'STATE_SIZE', 'available', 'pack_coefficients', 'step_many',
-           'step_one']
+__all__ = ['OK', 'STATE_SIZE', 'available', 'pack_coefficients', 'step_many', 'step_one']
 
 STATE_SIZE = 13  #: x, y, z, qx, qy, qz, qw, u, v, w, p, q, r
-SCRATCH_SIZE = 77  #: work space of a step: four RK4 slopes, a stage, nu_r, the right-hand side
-_K1, _K2, _K3, _K4, _STAGE, _NUR, _RHS = 0, 13, 26, 39, 52, 65, 71
 _MINV, _MRB, _MA, _LIN, _SCALARS = 0, 36, 72, 108, 144
-_QUAD = _SCALARS + 15
+_QUAD = _SCALARS + 16
+#: the six quadratic terms X_u|u| u, Y_v|v| v, ..., N_r|r| r in the packed order
+_DIAGONAL_TERMS = tuple((i, i, i) for i in range(6))
 
 
 def pack_coefficients(minv, mrb, ma, lin, quad, weight, buoyancy, rg, rb, current) -> np.ndarray:
     """Return the coefficient vector the kernel takes (layout in the module docstring)."""
     terms = [(i, j, k, quad[i, j, k]) for i, j, k in zip(*np.nonzero(quad))]
     diagonal = all(np.count_nonzero(m - np.diag(np.diag(m))) == 0 for m in (minv, mrb, ma, lin))
-    scalars = [weight, buoyancy, *rg, *rb, *current, float(len(terms)), float(diagonal)]
+    diagonal_terms = tuple(t[:3] for t in terms) == _DIAGONAL_TERMS
+    scalars = [weight, buoyancy, *rg, *rb, *current, float(len(terms)), float(diagonal),
+               float(diagonal_terms)]
     return np.ascontiguousarray(np.concatenate([
         np.ravel(minv), np.ravel(mrb), np.ravel(ma), np.ravel(lin), np.array(scalars, dtype=float),
         np.array(terms, dtype=float).ravel()]))
 
 
-def _derivative(src, so, tau, t, c, ws, do):  # pragma: no cover - compiled
-    """Write ds/dt of the state at ``src[so:so + 13]`` under body wrench ``tau`` at time ``t``
-    into ``ws[do:do + 13]``; ``ws`` also holds nu_r and the right-hand side (offsets, not slices:
-    an array view costs more than the arithmetic of a step here)."""
-    qx, qy, qz, qw = src[so + 3], src[so + 4], src[so + 5], src[so + 6]
+def _row(c, base, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled, inlined
+    """Row ``base`` of a 6 x 6 matrix in ``c`` times (x0 .. x5), summed from 0 in order."""
+    return (0.0 + c[base] * x0 + c[base + 1] * x1 + c[base + 2] * x2 + c[base + 3] * x3
+            + c[base + 4] * x4 + c[base + 5] * x5)
+
+
+def _pick(k, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled, inlined
+    """Component ``k`` of (x0 .. x5)."""
+    if k < 3:
+        return x0 if k == 0 else (x1 if k == 1 else x2)
+    return x3 if k == 3 else (x4 if k == 4 else x5)
+
+
+def _derivative(s, tau, t, c):  # pragma: no cover - compiled, inlined
+    """ds/dt (a 13-tuple) of the state ``s`` (a 13-tuple) under body wrench ``tau`` at time
+    ``t``.  Scalars only, nothing stored: a store to an array would make the compiled code
+    load every coefficient again (it could be the same memory), which cost half a step."""
+    qx, qy, qz, qw = s[3], s[4], s[5], s[6]
     # R(q), body to world
     r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
     r01 = 2.0 * (qx * qy - qz * qw)
@@ -58,8 +74,8 @@ def _derivative(src, so, tau, t, c, ws, do):  # pragma: no cover - compiled
     r20 = 2.0 * (qx * qz - qy * qw)
     r21 = 2.0 * (qy * qz + qx * qw)
     r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-    u, v, w = src[so + 7], src[so + 8], src[so + 9]
-    p, q, r = src[so + 10], src[so + 11], src[so + 12]
+    u, v, w = s[7], s[8], s[9]
+    p, q, r = s[10], s[11], s[12]
     sc = _SCALARS
     weight, buoyancy = c[sc], c[sc + 1]
     # the current, world frame: ramp fraction and its rate
@@ -80,34 +96,28 @@ def _derivative(src, so, tau, t, c, ws, do):  # pragma: no cover - compiled
     dcu = r00 * awx + r10 * awy + r20 * awz - (q * cw - r * cv)
     dcv = r01 * awx + r11 * awy + r21 * awz - (r * cu - p * cw)
     dcw = r02 * awx + r12 * awy + r22 * awz - (p * cv - q * cu)
-    ws[_NUR + 0], ws[_NUR + 1], ws[_NUR + 2] = u - cu, v - cv, w - cw
-    ws[_NUR + 3], ws[_NUR + 4], ws[_NUR + 5] = p, q, r
+    # nu_r = nu - nu_c (the current has no angular part)
+    ur, vr, wr = u - cu, v - cv, w - cw
     # Coriolis of M_RB (Theorem 3.2): [w x a; v x a + w x b], a, b = rows of M_RB nu
     diagonal = c[sc + 14] != 0.0
     if diagonal:
         a0, a1, a2 = c[_MRB] * u, c[_MRB + 7] * v, c[_MRB + 14] * w
         b0, b1, b2 = c[_MRB + 21] * p, c[_MRB + 28] * q, c[_MRB + 35] * r
-        ar0, ar1, ar2 = c[_MA] * ws[_NUR + 0], c[_MA + 7] * ws[_NUR + 1], c[_MA + 14] * ws[_NUR + 2]
+        ar0, ar1, ar2 = c[_MA] * ur, c[_MA + 7] * vr, c[_MA + 14] * wr
         br0, br1, br2 = c[_MA + 21] * p, c[_MA + 28] * q, c[_MA + 35] * r
     else:
-        a0 = a1 = a2 = b0 = b1 = b2 = 0.0
-        ar0 = ar1 = ar2 = br0 = br1 = br2 = 0.0
-        for j in range(6):
-            x = src[so + 7 + j]
-            xr = ws[_NUR + j]
-            a0 += c[_MRB + j] * x
-            a1 += c[_MRB + 6 + j] * x
-            a2 += c[_MRB + 12 + j] * x
-            b0 += c[_MRB + 18 + j] * x
-            b1 += c[_MRB + 24 + j] * x
-            b2 += c[_MRB + 30 + j] * x
-            ar0 += c[_MA + j] * xr
-            ar1 += c[_MA + 6 + j] * xr
-            ar2 += c[_MA + 12 + j] * xr
-            br0 += c[_MA + 18 + j] * xr
-            br1 += c[_MA + 24 + j] * xr
-            br2 += c[_MA + 30 + j] * xr
-    ur, vr, wr = ws[_NUR + 0], ws[_NUR + 1], ws[_NUR + 2]
+        a0 = _row(c, _MRB, u, v, w, p, q, r)
+        a1 = _row(c, _MRB + 6, u, v, w, p, q, r)
+        a2 = _row(c, _MRB + 12, u, v, w, p, q, r)
+        b0 = _row(c, _MRB + 18, u, v, w, p, q, r)
+        b1 = _row(c, _MRB + 24, u, v, w, p, q, r)
+        b2 = _row(c, _MRB + 30, u, v, w, p, q, r)
+        ar0 = _row(c, _MA, ur, vr, wr, p, q, r)
+        ar1 = _row(c, _MA + 6, ur, vr, wr, p, q, r)
+        ar2 = _row(c, _MA + 12, ur, vr, wr, p, q, r)
+        br0 = _row(c, _MA + 18, ur, vr, wr, p, q, r)
+        br1 = _row(c, _MA + 24, ur, vr, wr, p, q, r)
+        br2 = _row(c, _MA + 30, ur, vr, wr, p, q, r)
     # restoring g(eta): f_g = R^T (0, 0, -W), f_b = R^T (0, 0, B) (world z up)
     net = buoyancy - weight
     fx, fy, fz = r20 * net, r21 * net, r22 * net
@@ -118,102 +128,138 @@ def _derivative(src, so, tau, t, c, ws, do):  # pragma: no cover - compiled
     my = (rgz * gx - rgx * gz) + (rbz * bx - rbx * bz)
     mz = (rgx * gy - rgy * gx) + (rbx * by - rby * bx)
     # tau - C_RB(nu) nu - C_A(nu_r) nu_r - g(eta), the damping and M_A d(nu_c)/dt follow
-    ws[_RHS + 0] = tau[0] - (q * a2 - r * a1) - (q * ar2 - r * ar1) + fx
-    ws[_RHS + 1] = tau[1] - (r * a0 - p * a2) - (r * ar0 - p * ar2) + fy
-    ws[_RHS + 2] = tau[2] - (p * a1 - q * a0) - (p * ar1 - q * ar0) + fz
-    ws[_RHS + 3] = (tau[3] - (v * a2 - w * a1) - (q * b2 - r * b1)
-              - (vr * ar2 - wr * ar1) - (q * br2 - r * br1) + mx)
-    ws[_RHS + 4] = (tau[4] - (w * a0 - u * a2) - (r * b0 - p * b2)
-              - (wr * ar0 - ur * ar2) - (r * br0 - p * br2) + my)
-    ws[_RHS + 5] = (tau[5] - (u * a1 - v * a0) - (p * b1 - q * b0)
-              - (ur * ar1 - vr * ar0) - (p * br1 - q * br0) + mz)
+    f0 = tau[0] - (q * a2 - r * a1) - (q * ar2 - r * ar1) + fx
+    f1 = tau[1] - (r * a0 - p * a2) - (r * ar0 - p * ar2) + fy
+    f2 = tau[2] - (p * a1 - q * a0) - (p * ar1 - q * ar0) + fz
+    f3 = (tau[3] - (v * a2 - w * a1) - (q * b2 - r * b1)
+          - (vr * ar2 - wr * ar1) - (q * br2 - r * br1) + mx)
+    f4 = (tau[4] - (w * a0 - u * a2) - (r * b0 - p * b2)
+          - (wr * ar0 - ur * ar2) - (r * br0 - p * br2) + my)
+    f5 = (tau[5] - (u * a1 - v * a0) - (p * b1 - q * b0)
+          - (ur * ar1 - vr * ar0) - (p * br1 - q * br0) + mz)
     if diagonal:
-        ws[_RHS + 0] += c[_MA] * dcu + c[_LIN] * ws[_NUR + 0]
-        ws[_RHS + 1] += c[_MA + 7] * dcv + c[_LIN + 7] * ws[_NUR + 1]
-        ws[_RHS + 2] += c[_MA + 14] * dcw + c[_LIN + 14] * ws[_NUR + 2]
-        for i in range(3, 6):
-            ws[_RHS + i] += c[_LIN + 7 * i] * ws[_NUR + i]
+        f0 += c[_MA] * dcu + c[_LIN] * ur
+        f1 += c[_MA + 7] * dcv + c[_LIN + 7] * vr
+        f2 += c[_MA + 14] * dcw + c[_LIN + 14] * wr
+        f3 += c[_LIN + 21] * p
+        f4 += c[_LIN + 28] * q
+        f5 += c[_LIN + 35] * r
     else:
-        for i in range(6):
-            acc = c[_MA + 6 * i] * dcu + c[_MA + 6 * i + 1] * dcv + c[_MA + 6 * i + 2] * dcw
-            for j in range(6):
-                acc += c[_LIN + 6 * i + j] * ws[_NUR + j]
-            ws[_RHS + i] += acc
-    count = int(c[sc + 13])
-    for n in range(count):
-        base = _QUAD + 4 * n
-        i, j, k = int(c[base]), int(c[base + 1]), int(c[base + 2])
-        ws[_RHS + i] += c[base + 3] * abs(ws[_NUR + k]) * ws[_NUR + j]
+        f0 += _damping_row(c, 0, dcu, dcv, dcw, ur, vr, wr, p, q, r)
+        f1 += _damping_row(c, 1, dcu, dcv, dcw, ur, vr, wr, p, q, r)
+        f2 += _damping_row(c, 2, dcu, dcv, dcw, ur, vr, wr, p, q, r)
+        f3 += _damping_row(c, 3, dcu, dcv, dcw, ur, vr, wr, p, q, r)
+        f4 += _damping_row(c, 4, dcu, dcv, dcw, ur, vr, wr, p, q, r)
+        f5 += _damping_row(c, 5, dcu, dcv, dcw, ur, vr, wr, p, q, r)
+    # quadratic damping, term by term in the packed order
+    if c[sc + 15] != 0.0:   # the six terms X_u|u|, Y_v|v|, ..., N_r|r| only (most vehicles)
+        f0 += c[_QUAD + 3] * abs(ur) * ur
+        f1 += c[_QUAD + 7] * abs(vr) * vr
+        f2 += c[_QUAD + 11] * abs(wr) * wr
+        f3 += c[_QUAD + 15] * abs(p) * p
+        f4 += c[_QUAD + 19] * abs(q) * q
+        f5 += c[_QUAD + 23] * abs(r) * r
+    else:
+        for n in range(int(c[sc + 13])):
+            base = _QUAD + 4 * n
+            i, j, k = int(c[base]), int(c[base + 1]), int(c[base + 2])
+            term = (c[base + 3] * abs(_pick(k, ur, vr, wr, p, q, r))
+                    * _pick(j, ur, vr, wr, p, q, r))
+            if i < 3:
+                if i == 0:
+                    f0 += term
+                elif i == 1:
+                    f1 += term
+                else:
+                    f2 += term
+            elif i == 3:
+                f3 += term
+            elif i == 4:
+                f4 += term
+            else:
+                f5 += term
+    # body accelerations M^-1 (...)
+    if diagonal:
+        du, dv, dw = c[_MINV] * f0, c[_MINV + 7] * f1, c[_MINV + 14] * f2
+        dp, dq, dr = c[_MINV + 21] * f3, c[_MINV + 28] * f4, c[_MINV + 35] * f5
+    else:
+        du = _row(c, _MINV, f0, f1, f2, f3, f4, f5)
+        dv = _row(c, _MINV + 6, f0, f1, f2, f3, f4, f5)
+        dw = _row(c, _MINV + 12, f0, f1, f2, f3, f4, f5)
+        dp = _row(c, _MINV + 18, f0, f1, f2, f3, f4, f5)
+        dq = _row(c, _MINV + 24, f0, f1, f2, f3, f4, f5)
+        dr = _row(c, _MINV + 30, f0, f1, f2, f3, f4, f5)
     # kinematics: position rate R nu_1, quaternion rate 1/2 q (x) (omega, 0)
-    ws[do + 0] = r00 * u + r01 * v + r02 * w
-    ws[do + 1] = r10 * u + r11 * v + r12 * w
-    ws[do + 2] = r20 * u + r21 * v + r22 * w
-    ws[do + 3] = 0.5 * (qw * p + qy * r - qz * q)
-    ws[do + 4] = 0.5 * (qw * q + qz * p - qx * r)
-    ws[do + 5] = 0.5 * (qw * r + qx * q - qy * p)
-    ws[do + 6] = -0.5 * (qx * p + qy * q + qz * r)
-    if diagonal:
-        for i in range(6):
-            ws[do + 7 + i] = c[_MINV + 7 * i] * ws[_RHS + i]
-    else:
-        for i in range(6):
-            acc = 0.0
-            for j in range(6):
-                acc += c[_MINV + 6 * i + j] * ws[_RHS + j]
-            ws[do + 7 + i] = acc
+    return (r00 * u + r01 * v + r02 * w,
+            r10 * u + r11 * v + r12 * w,
+            r20 * u + r21 * v + r22 * w,
+            0.5 * (qw * p + qy * r - qz * q),
+            0.5 * (qw * q + qz * p - qx * r),
+            0.5 * (qw * r + qx * q - qy * p),
+            -0.5 * (qx * p + qy * q + qz * r),
+            du, dv, dw, dp, dq, dr)
 
 
-def _advance(s, tau, coef, t, h, substeps, ws):  # pragma: no cover - compiled
-    """RK4-advance one state ``s`` (13,) in place by ``substeps`` steps of ``h`` from ``t``.
+def _damping_row(c, i, dcu, dcv, dcw, ur, vr, wr, p, q, r):  # pragma: no cover - compiled
+    """Row i of M_A d(nu_c)/dt + D nu_r for full matrices, summed in order."""
+    a, d = _MA + 6 * i, _LIN + 6 * i
+    return (c[a] * dcu + c[a + 1] * dcv + c[a + 2] * dcw + c[d] * ur + c[d + 1] * vr
+            + c[d + 2] * wr + c[d + 3] * p + c[d + 4] * q + c[d + 5] * r)
 
-    ``ws`` (SCRATCH_SIZE) holds the four slopes, the stage, nu_r and the right-hand side.
-    """
+
+def _stage(s, a, k):  # pragma: no cover - compiled, inlined
+    """s + a k, for 13-tuples."""
+    return (s[0] + a * k[0], s[1] + a * k[1], s[2] + a * k[2], s[3] + a * k[3],
+            s[4] + a * k[4], s[5] + a * k[5], s[6] + a * k[6], s[7] + a * k[7],
+            s[8] + a * k[8], s[9] + a * k[9], s[10] + a * k[10], s[11] + a * k[11],
+            s[12] + a * k[12])
+
+
+def _advance(s, tau, coef, t, h, substeps):  # pragma: no cover - compiled
+    """RK4-advance one state ``s`` (13,) in place by ``substeps`` steps of ``h`` from ``t``."""
     half, sixth, t0 = 0.5 * h, h / 6.0, t
     for step in range(substeps):
         t = t0 + step * h  # not a running sum, whose rounding would drift past a ramp's ends
-        _derivative(s, 0, tau, t, coef, ws, _K1)
-        for i in range(13):
-            ws[_STAGE + i] = s[i] + half * ws[_K1 + i]
-        _derivative(ws, _STAGE, tau, t + half, coef, ws, _K2)
-        for i in range(13):
-            ws[_STAGE + i] = s[i] + half * ws[_K2 + i]
-        _derivative(ws, _STAGE, tau, t + half, coef, ws, _K3)
-        for i in range(13):
-            ws[_STAGE + i] = s[i] + h * ws[_K3 + i]
-        _derivative(ws, _STAGE, tau, t + h, coef, ws, _K4)
-        for i in range(13):
-            s[i] += sixth * (ws[_K1 + i] + 2.0 * (ws[_K2 + i] + ws[_K3 + i]) + ws[_K4 + i])
+        x = (s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], s[12])
+        k1 = _derivative(x, tau, t, coef)
+        k2 = _derivative(_stage(x, half, k1), tau, t + half, coef)
+        k3 = _derivative(_stage(x, half, k2), tau, t + half, coef)
+        k4 = _derivative(_stage(x, h, k3), tau, t + h, coef)
+        qx = x[3] + sixth * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
+        qy = x[4] + sixth * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
+        qz = x[5] + sixth * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
+        qw = x[6] + sixth * (k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6])
+        s[0] = x[0] + sixth * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
+        s[1] = x[1] + sixth * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
+        s[2] = x[2] + sixth * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
         # project the quaternion back onto unit norm
-        norm = math.sqrt(s[3] * s[3] + s[4] * s[4] + s[5] * s[5] + s[6] * s[6])
-        for i in range(3, 7):
-            s[i] /= norm
+        norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        s[3], s[4], s[5], s[6] = qx / norm, qy / norm, qz / norm, qw / norm
+        for i in range(7, 13):
+            s[i] = x[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
 
 #: Return codes of the step functions: done, or why nothing was done.
 OK, BAD_SHAPE, BAD_WRENCH, BAD_STEP = 0, 1, 2, 3
 
 
-def _step_one(state, wrench, coef, scratch, t, h, substeps):  # pragma: no cover - compiled
-    """Advance one vehicle's state (13,) in place; a return code, nothing done unless OK.
-
-    ``scratch`` is work space of ``SCRATCH_SIZE`` (the caller's, so that a step allocates
-    nothing).
-    """
-    if state.shape[0] != STATE_SIZE or wrench.shape[0] != 6 or scratch.shape[0] < SCRATCH_SIZE:
+def _step_one(state, wrench, coef, t, h, substeps):  # pragma: no cover - compiled
+    """Advance one vehicle's state (13,) in place; a return code, nothing done unless OK."""
+    if state.shape[0] != STATE_SIZE or wrench.shape[0] != 6:
         return BAD_SHAPE
     if not (h > 0.0 and math.isfinite(h) and math.isfinite(t)):
         return BAD_STEP
     for i in range(6):
         if not math.isfinite(wrench[i]):
             return BAD_WRENCH
-    _advance(state, wrench, coef, t, h, substeps, scratch)
+    _advance(state, wrench, coef, t, h, substeps)
     return OK
 
 
-def _step_many(states, wrenches, coef, scratch, t, h, substeps):  # pragma: no cover - compiled
+def _step_many(states, wrenches, coef, t, h, substeps):  # pragma: no cover - compiled
     """Advance N states (N, 13) in place under wrenches (N, 6); a return code as ``_step_one``."""
     if states.shape[1] != STATE_SIZE or wrenches.shape[1] != 6 or \
-            wrenches.shape[0] != states.shape[0] or scratch.shape[0] < SCRATCH_SIZE:
+            wrenches.shape[0] != states.shape[0]:
         return BAD_SHAPE
     if not (h > 0.0 and math.isfinite(h) and math.isfinite(t)):
         return BAD_STEP
@@ -222,13 +268,13 @@ def _step_many(states, wrenches, coef, scratch, t, h, substeps):  # pragma: no c
             if not math.isfinite(wrenches[n, i]):
                 return BAD_WRENCH
     for n in range(states.shape[0]):
-        _advance(states[n], wrenches[n], coef, t, h, substeps, scratch)
+        _advance(states[n], wrenches[n], coef, t, h, substeps)
     return OK
 
 
 def _compile():
     """Return the compiled (one, many) step functions, or (None, None) without numba."""
-    global _derivative, _advance
+    global _row, _pick, _derivative, _damping_row, _stage, _advance
     if os.environ.get('THRUSTER_SIM_NUMBA', '1').strip().lower() in ('0', 'false', 'no', 'off'):
         return None, None
     try:
@@ -240,11 +286,16 @@ def _compile():
     jit = {'cache': True, 'nogil': True}
     # Explicit signatures: compiled (or loaded from numba's cache) at import, and a call with
     # other types raises TypeError instead of compiling a silent specialisation.
-    # inlined into the RK4 loop: a call with its eight array arguments costs more than it does
-    _derivative = numba.njit(inline='always', **jit)(_derivative)
-    _advance = numba.njit(inline='always', **jit)(_advance)
-    return (numba.njit(i64(vector, vector, vector, vector, f64, f64, i64), **jit)(_step_one),
-            numba.njit(i64(matrix, matrix, vector, vector, f64, f64, i64), **jit)(_step_many))
+    # inlined into the RK4 loop, so that its state and slopes stay in registers
+    inline = {'inline': 'always', 'nogil': True}
+    _row = numba.njit(**inline)(_row)
+    _pick = numba.njit(**inline)(_pick)
+    _damping_row = numba.njit(**inline)(_damping_row)
+    _stage = numba.njit(**inline)(_stage)
+    _derivative = numba.njit(**inline)(_derivative)
+    _advance = numba.njit(**inline)(_advance)
+    return (numba.njit(i64(vector, vector, vector, f64, f64, i64), **jit)(_step_one),
+            numba.njit(i64(matrix, matrix, vector, f64, f64, i64), **jit)(_step_many))
 
 
 step_one, step_many = _compile()
