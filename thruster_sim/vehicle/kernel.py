@@ -59,7 +59,7 @@ def _pick(k, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled, inlined
     return x3 if k == 3 else (x4 if k == 4 else x5)
 
 
-def _derivative(s, tau, t, c):  # pragma: no cover - compiled, inlined
+def _derivative(s, tau, t, c):  # pragma: no cover - compiled
     """ds/dt (a 13-tuple) of the state ``s`` (a 13-tuple) under body wrench ``tau`` at time
     ``t``.  Scalars only, nothing stored: a store to an array would make the compiled code
     load every coefficient again (it could be the same memory), which cost half a step."""
@@ -286,13 +286,16 @@ def _compile():
     jit = {'cache': True, 'nogil': True}
     # Explicit signatures: compiled (or loaded from numba's cache) at import, and a call with
     # other types raises TypeError instead of compiling a silent specialisation.
-    # inlined into the RK4 loop, so that its state and slopes stay in registers
+    # The RK4 loop is inlined where it is called (its arrays passed as their parts would
+    # cost as much as its arithmetic); the derivative it calls four times is one function
+    # of scalars, called with the state and slopes in registers: inlined four times it
+    # compiled for a minute and ran no faster.
     inline = {'inline': 'always', 'nogil': True}
     _row = numba.njit(**inline)(_row)
     _pick = numba.njit(**inline)(_pick)
     _damping_row = numba.njit(**inline)(_damping_row)
     _stage = numba.njit(**inline)(_stage)
-    _derivative = numba.njit(**inline)(_derivative)
+    _derivative = numba.njit(nogil=True)(_derivative)
     _advance = numba.njit(**inline)(_advance)
     return (numba.njit(i64(vector, vector, vector, f64, f64, i64), **jit)(_step_one),
             numba.njit(i64(matrix, matrix, vector, f64, f64, i64), **jit)(_step_many))
