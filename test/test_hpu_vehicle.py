@@ -267,8 +267,8 @@ def test_the_coupled_steps_sum_the_thrust_and_torque_of_every_step_start(quantum
     is the numpy reference's loads summed step by step; not asked, the sums stay untouched."""
     voltages = np.tile([8.0, -9.0, -4.0, 6.0, 5.0, -5.0, 7.0, -2.0], (10, 1))
     inflow = np.array([1.2, -0.9, 0.7, -0.3, 0.4, 0.2, -1.1, 0.0])  # all four quadrants
-    assert kernel.coupled_kernel() is not None      # compiles the coupled steps
-    steps, h = kernel._coupled_steps, 1e-3
+    steps, h = kernel.coupled_kernel(), 1e-3       # the compiled coupled steps
+    assert steps is not None
     reference = SuppliedThrusterModel(_params(quantum), quantum.hpu, compiled=False,
                                       propeller=_four_quadrant(quantum, curve))
     state = reference.initial_state()

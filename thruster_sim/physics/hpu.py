@@ -230,7 +230,7 @@ class SuppliedThrusterModel:
         self._kq_table = self._tarr[table_row:]
         self._kq_table[:] = kq_table
         # The kernel's header (kernel.CALL_HEADER), then offsets and order; ``_index`` is
-        # the part kernel._coupled_loop takes.
+        # the part kernel._coupled_steps takes.
         self._call_index = np.ascontiguousarray(np.concatenate(
             [[table_row, int(self._four_quadrant)], offsets, order]), dtype=np.int64)
         self._index = self._call_index[len(kernel.CALL_HEADER):]

@@ -408,22 +408,6 @@ def _coupled_rows(x, p, w, ps_arr, qc_arr, voltages, first, stop, faults, repeat
         harr[17, g] += v_makeup
 
 
-def _coupled_loop(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h,
-                  table):  # pragma: no cover - compiled
-    """``_coupled_steps`` for a caller that holds no four-quadrant flag: found from ``table``.
-
-    A table of ones (``constant_table``: K(J)/K(0) = 1 in both directions) scales nothing:
-    skipped, the same numbers as multiplying by 1.0.  The scan costs a pass over the table
-    at every call; ``SuppliedThrusterModel`` holds the flag and calls ``_supplied_call``.
-    """
-    four_quadrant = table.shape[0] != 4
-    for i in range(table.shape[1]):
-        if table[2, i] != 1.0 or table[3, i] != 1.0:
-            four_quadrant = True
-    _coupled_steps(x, p, w, ps_arr, qc_arr, voltages, repeat, tarr, harr, index, h, table,
-                   four_quadrant, tarr, x, table, False)
-
-
 #: Entries of the header ``_supplied_call``'s ``index`` starts with, before ``_coupled_steps``'s.
 CALL_HEADER = (
     'table_row',      # the first row of the torque scale_table in the thruster array
@@ -486,17 +470,16 @@ def _compile_coupled():
     four_quadrant_kernel()      # the compiled _quadrant_scale the loop calls by name
     arguments = (vector, vector, vector, vector, vector, matrix, numba.int64, matrix, matrix,
                  index, numba.float64, matrix)
-    # The entries call the steps by their global name: numba resolves it to the compiled one
-    # (the rows inlined into the steps: one call, as before the split).
+    # ``_supplied_call`` calls the steps by their global name: numba resolves it to the
+    # compiled one (the rows inlined into the steps).
     globals()['_coupled_rows'] = numba.njit(inline='always', nogil=True)(_coupled_rows)
     steps = numba.njit(numba.void(*arguments, numba.boolean, matrix, vector, matrix,
                                   numba.boolean), cache=True, nogil=True)(_coupled_steps)
     globals()['_coupled_steps'] = steps
-    legacy = numba.njit(numba.void(*arguments), cache=True, nogil=True)(_coupled_loop)
     call = numba.njit(numba.boolean(vector, vector, vector, vector, vector, vector, numba.int64,
                                     numba.float64, vector, index), cache=True,
                       nogil=True)(_supplied_call)
-    return legacy, call
+    return steps, call
 
 
 def _compile_four_quadrant():
@@ -536,7 +519,7 @@ def _coupled_kernels():
 
 
 def coupled_kernel():
-    """Return the compiled ``_coupled_loop`` (compiled on first use, not at import), or None."""
+    """Return the compiled ``_coupled_steps`` (compiled on first use, not at import), or None."""
     return _coupled_kernels()[0]
 
 
