@@ -23,9 +23,9 @@ torques of eqs. (6)-(7) summed for the vehicle's mean wrench.  Every loop takes 
 
 from __future__ import annotations
 
-import os
-
+import functools
 import math
+import os
 
 import numpy as np
 
@@ -501,21 +501,18 @@ def _compile_four_quadrant():
 
 
 step_kernel = _compile()
-_coupled = []
-_four_quadrant = []
 
 
+@functools.cache
 def four_quadrant_kernel():
     """Return the compiled four-quadrant step loop (compiled on first use), or None."""
-    if not _four_quadrant:
-        _four_quadrant.append(_compile_four_quadrant())
-    return _four_quadrant[0]
+    return _compile_four_quadrant()
 
 
+@functools.cache
 def _coupled_kernels():
-    if not _coupled:
-        _coupled.append(_compile_coupled() or (None, None))
-    return _coupled[0]
+    """The compiled (``_coupled_steps``, ``_supplied_call``), compiled once, or (None, None)."""
+    return _compile_coupled() or (None, None)
 
 
 def coupled_kernel():

@@ -8,6 +8,7 @@ few dozen array calls, not the arithmetic; here the whole evaluation is one call
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -147,14 +148,10 @@ def _outputs(x, lp, w, ps, qc, raw, inflow, coef, thrust_factor, controls, hcoef
     return 0
 
 
-_compiled = []
-
-
+@functools.cache
 def outputs_kernel():
     """Return the compiled ``_outputs`` (compiled on first use), or None without numba."""
-    if not _compiled:
-        _compiled.append(_compile())
-    return _compiled[0]
+    return _compile()
 
 
 def _compile():
