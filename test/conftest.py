@@ -123,6 +123,20 @@ def vertical():
 
 
 @pytest.fixture(scope='session')
+def quantum():
+    """The SMD Quantum layout with its HPU section (a frozen dataclass: no test changes it)."""
+    from thruster_sim.layout import load_layout
+    return load_layout('quantum')
+
+
+@pytest.fixture(scope='session')
+def curve():
+    """The Ka 4-70 / 19A four-quadrant propeller curve (frozen, like the layout)."""
+    from thruster_sim.propeller_curves import load_propeller_curve
+    return load_propeller_curve('ka4-70_19a')
+
+
+@pytest.fixture(scope='session')
 def validation(horizontal):
     """All of the paper's experiments run once on the HTE380BA-32."""
     from thruster_sim.validation.report import validate_parameters

@@ -25,12 +25,6 @@ NO_KERNEL = 'compiled kernel off: numba not importable, or THRUSTER_SIM_NUMBA=0'
 needs_kernel = pytest.mark.skipif(not kernel.available(), reason=NO_KERNEL)
 
 
-@pytest.fixture(scope='module')
-def quantum():
-    """The SMD Quantum layout with its HPU section."""
-    return load_layout('quantum')
-
-
 def _params(layout):
     return [m.parameters for m in layout.thrusters]
 

@@ -13,7 +13,6 @@ import pytest
 from hpu_reference import reference_supplied_steady
 from thruster_sim.fleet.system import FleetSystem
 from thruster_sim.fleet.telemetry import HPU_FIELD_INDEX, HPU_FIELDS, HPU_LIMIT_BITS
-from thruster_sim.layout import load_layout
 from thruster_sim.physics.model import HydraulicThrusterModel
 from thruster_sim.settings import SettingError
 
@@ -21,11 +20,6 @@ LPM = 1e-3 / 60.0
 S = 1_000_000_000
 #: The watchdog out of the way: voltages are held for the whole run.
 HELD = {'cmd_timeout_s': 60.0}
-
-
-@pytest.fixture(scope='module')
-def quantum():
-    return load_layout('quantum')
 
 
 def _fleet(layout, voltages, **options):

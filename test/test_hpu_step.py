@@ -11,7 +11,6 @@ import math
 import numpy as np
 import pytest
 
-from thruster_sim.layout import load_layout
 from thruster_sim.physics import kernel
 from thruster_sim.physics.hpu import SuppliedThrusterModel, SupplyState
 from thruster_sim.physics.model import CommandError, StateError, ThrusterState
@@ -22,11 +21,6 @@ needs_kernel = pytest.mark.skipif(not kernel.available(), reason='numba is not i
 BOTH_PATHS = [pytest.param(False, id='numpy'), pytest.param(True, id='compiled',
                                                              marks=needs_kernel)]
 VOLTAGES = np.array([4.0, -3.0, 2.0, -1.0, 5.0, -5.0, 3.0, 1.0])
-
-
-@pytest.fixture(scope='module')
-def quantum():
-    return load_layout('quantum')
 
 
 def _model(layout, compiled, **kwargs):

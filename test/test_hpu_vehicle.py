@@ -16,11 +16,9 @@ import pytest
 from thruster_sim.fleet.system import FleetSystem
 from thruster_sim.fleet.telemetry import FIELD_INDEX, HPU_FIELD_INDEX
 from thruster_sim.fleet.vehicle_part import VehiclePart
-from thruster_sim.layout import load_layout
 from thruster_sim.physics import kernel
 from thruster_sim.physics.hpu import SuppliedThrusterModel
 from thruster_sim.physics.propeller_4q import FourQuadrantPropeller
-from thruster_sim.propeller_curves import load_propeller_curve
 from thruster_sim.vehicle import load_vehicle_parameters
 
 from test_hpu import assert_supplied_states_equal
@@ -32,16 +30,6 @@ HELD = {'cmd_timeout_s': 60.0}
 needs_kernel = pytest.mark.skipif(not kernel.available(), reason='numba is not installed')
 # FACTS.md, Smogeli's four-quadrant data: reverse / forward K_T0 = 0.347 / 0.445.
 REVERSE_THRUST_RATIO = 0.347 / 0.445
-
-
-@pytest.fixture(scope='module')
-def quantum():
-    return load_layout('quantum')
-
-
-@pytest.fixture(scope='module')
-def curve():
-    return load_propeller_curve()
 
 
 def _params(layout):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from thruster_sim.config_files import ConfigError, load_thruster_parameters
+from thruster_sim.config_files import ConfigError
 from thruster_sim.layout import load_layout
 from thruster_sim.physics.model import HydraulicThrusterModel
 from thruster_sim.physics.propeller_4q import (FourQuadrantPropeller, advance_speed,
@@ -27,16 +27,6 @@ KQ_TERMS = [(0.006735, 0, 0), (-0.016306, 0, 2), (-0.007244, 0, 4), (-0.024012, 
 
 def series(terms, pd, j):
     return sum(c * pd ** x * j ** y for c, x, y in terms)
-
-
-@pytest.fixture(scope='module')
-def curve():
-    return load_propeller_curve('ka4-70_19a')
-
-
-@pytest.fixture(scope='module')
-def horizontal():
-    return load_thruster_parameters('hte380ba_32')
 
 
 def test_the_yaml_polynomial_is_the_published_one(curve):

@@ -16,7 +16,6 @@ from thruster_sim.fleet.system import FleetSystem
 from thruster_sim.fleet.vehicle_part import VEHICLE_STEP_S, VehiclePart
 from thruster_sim.layout import load_layout
 from thruster_sim.physics.propeller_4q import advance_speed_map, thruster_geometry
-from thruster_sim.propeller_curves import load_propeller_curve
 from thruster_sim.settings import SettingError
 from thruster_sim.vehicle import VehicleModel, coupling, kernel, load_vehicle_parameters
 
@@ -41,16 +40,6 @@ COMPILED_STATES = {
     (True, 'paper'): '17f7833eb81d9b193a10f7704aab383a6aa65487a7177fb070da54c6177b23db',
     (True, 'four_quadrant'): 'dc6d7da581177a69fd8084e403f349161892186833cd764c2179ccd016b80573',
 }
-
-
-@pytest.fixture(scope='module')
-def quantum():
-    return load_layout('quantum')
-
-
-@pytest.fixture(scope='module')
-def curve():
-    return load_propeller_curve()
 
 
 def scripted_fleet(layout, curve, hpu, propeller_model, compiled=True, **part_options):

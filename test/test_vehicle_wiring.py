@@ -19,7 +19,6 @@ from thruster_sim.layout import load_layout
 from thruster_sim.physics import kernel
 from thruster_sim.physics.model import HydraulicThrusterModel
 from thruster_sim.physics.propeller_4q import FourQuadrantPropeller
-from thruster_sim.propeller_curves import load_propeller_curve
 from thruster_sim.vehicle import load_vehicle_parameters
 
 MS = 1_000_000
@@ -39,11 +38,6 @@ KT_TERMS = ((0.030550, 0, 0), (-0.148687, 0, 1), (-0.391137, 0, 3), (-0.432612, 
 
 def series(terms, j, pitch=1.0):
     return sum(c * pitch ** x * j ** y for c, x, y in terms)
-
-
-@pytest.fixture(scope='module')
-def curve():
-    return load_propeller_curve()
 
 
 def four_quadrant(parameters, curve):
