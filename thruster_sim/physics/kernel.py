@@ -29,12 +29,14 @@ import os
 
 import numpy as np
 
+from . import numba_cache
+
 _TWO_PI = 2.0 * math.pi
 
 __all__ = ['CALL_HEADER', 'COEFFICIENTS', 'HPU_COEFFICIENTS', 'HPU_CONTROLS', 'HPU_ROWS',
            'THRUSTER_CONTROLS', 'THRUSTER_SUPPLY_COEFFICIENTS', 'TOTALS', 'available',
-           'coefficient_array', 'constant_table', 'coupled_kernel', 'four_quadrant_kernel',
-           'step_kernel', 'supplied_kernel']
+           'clear_stale_cache', 'coefficient_array', 'constant_table', 'coupled_kernel',
+           'four_quadrant_kernel', 'step_kernel', 'supplied_kernel']
 
 #: Rows of the coefficient array ``step_kernel`` takes, in order (each of shape (N,)).
 COEFFICIENTS = (
@@ -553,3 +555,9 @@ def compile_loop(function, signature_of):
         return None
     import numba
     return numba.njit(signature_of(numba), cache=True, nogil=True)(function)
+
+
+def clear_stale_cache(cached_file, *inlined_from) -> bool:
+    """``numba_cache.clear_stale`` for a module whose cached kernels inline ``inlined_from``'s
+    code: call it before that module compiles (does nothing when the kernel is off)."""
+    return step_kernel is not None and numba_cache.clear_stale(cached_file, *inlined_from)

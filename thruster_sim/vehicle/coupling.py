@@ -240,6 +240,7 @@ _compiled_supplied = []
 
 def _compile():
     global _scale, _heun_stage, _finite, _held_advance_speeds, _vehicle_update, _vehicle_step
+    thruster_kernel.clear_stale_cache(__file__, thruster_kernel.__file__, vehicle_kernel.__file__)
     if not (thruster_kernel.available() and vehicle_kernel.available()):
         return None
     import numba
@@ -265,6 +266,7 @@ def _compile():
 
 def _compile_supplied():
     global _supplied_rows
+    thruster_kernel.clear_stale_cache(__file__, thruster_kernel.__file__, vehicle_kernel.__file__)
     if coupled_step() is None:
         return None
     if thruster_kernel.coupled_kernel() is None:
