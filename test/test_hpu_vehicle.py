@@ -16,11 +16,9 @@ import pytest
 from thruster_sim.fleet.system import FleetSystem
 from thruster_sim.fleet.telemetry import FIELD_INDEX, HPU_FIELD_INDEX
 from thruster_sim.fleet.vehicle_part import VehiclePart
-from thruster_sim.layout import load_layout
 from thruster_sim.physics import kernel
 from thruster_sim.physics.hpu import SuppliedThrusterModel
 from thruster_sim.physics.propeller_4q import FourQuadrantPropeller
-from thruster_sim.propeller_curves import load_propeller_curve
 from thruster_sim.vehicle import load_vehicle_parameters
 
 from test_hpu import assert_supplied_states_equal
@@ -32,16 +30,6 @@ HELD = {'cmd_timeout_s': 60.0}
 needs_kernel = pytest.mark.skipif(not kernel.available(), reason='numba is not installed')
 # FACTS.md, Smogeli's four-quadrant data: reverse / forward K_T0 = 0.347 / 0.445.
 REVERSE_THRUST_RATIO = 0.347 / 0.445
-
-
-@pytest.fixture(scope='module')
-def quantum():
-    return load_layout('quantum')
-
-
-@pytest.fixture(scope='module')
-def curve():
-    return load_propeller_curve()
 
 
 def _params(layout):
@@ -267,8 +255,8 @@ def test_the_coupled_steps_sum_the_thrust_and_torque_of_every_step_start(quantum
     is the numpy reference's loads summed step by step; not asked, the sums stay untouched."""
     voltages = np.tile([8.0, -9.0, -4.0, 6.0, 5.0, -5.0, 7.0, -2.0], (10, 1))
     inflow = np.array([1.2, -0.9, 0.7, -0.3, 0.4, 0.2, -1.1, 0.0])  # all four quadrants
-    assert kernel.coupled_kernel() is not None      # compiles the coupled steps
-    steps, h = kernel._coupled_steps, 1e-3
+    steps, h = kernel.coupled_kernel(), 1e-3       # the compiled coupled steps
+    assert steps is not None
     reference = SuppliedThrusterModel(_params(quantum), quantum.hpu, compiled=False,
                                       propeller=_four_quadrant(quantum, curve))
     state = reference.initial_state()
