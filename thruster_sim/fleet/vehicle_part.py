@@ -173,11 +173,18 @@ class VehiclePart:
         ratio, hold = int(self._hold[2]), self._hold
         if hold[1] > 0:
             held = int(hold[1])
-            self.wrench[:] = self.layout.body_wrench(self._sums[0] / held, self._sums[1] / held)
-            self.model.step(self.state, self.wrench, held * self._step_s, hold[3])
-            self._sums[...] = 0.0
-            self._hold_advance_speeds(hold[3] + held * self._step_s)
+            self._finish_vehicle_step(held, self._step_s, hold[3] + held * self._step_s)
         hold[0], hold[1] = float(steps_since_origin % ratio), 0.0
+
+    def _finish_vehicle_step(self, held: int, dt_s: float, end_s: float) -> None:
+        """One RK4 step of the vehicle over the ``held`` physics steps summed, under their
+        mean body wrench; the sums cleared and V_A of the new state (at ``end_s``) held: the
+        next vehicle step starts.  ``coupling._vehicle_update`` does the same arithmetic."""
+        mean = 1.0 / held
+        self.wrench[:] = self.layout.body_wrench(self._sums[0] * mean, self._sums[1] * mean)
+        self.model.step(self.state, self.wrench, held * dt_s, self._hold[3])
+        self._sums[...] = 0.0
+        self._hold_advance_speeds(end_s)
 
     def step(self, model, state, voltages: np.ndarray, dt_s: float, now_s: float) -> np.ndarray:
         """Step thrusters (``model``, ``state``) and vehicle together; return V_A at the end.
@@ -195,7 +202,6 @@ class VehiclePart:
 
     def step_reference(self, model, state, voltages: np.ndarray, dt_s: float) -> None:
         """The numpy reference of ``step`` (leaves ``elapsed_s`` to the caller)."""
-        vehicle, body_wrench = self.model, self.layout.body_wrench
         hold, sums, inflow = self._hold, self._sums, self._inflow
         ratio = self._steps_per_vehicle_step(dt_s)
         phase, held = int(hold[0]), int(hold[1])
@@ -209,12 +215,8 @@ class VehiclePart:
             phase += 1
             held += 1
             if phase == ratio:
-                self.wrench[:] = body_wrench(sums[0] / held, sums[1] / held)
-                vehicle.step(self.state, self.wrench, held * dt_s, hold[3])
-                sums[...] = 0.0
+                self._finish_vehicle_step(held, dt_s, self.elapsed_s + (k + 1) * dt_s)
                 phase = held = 0
-                # the next vehicle step starts: V_A from the new state, held until it ends
-                self._hold_advance_speeds(self.elapsed_s + (k + 1) * dt_s)
         hold[0], hold[1] = phase, held
 
     def prepare(self, model) -> None:

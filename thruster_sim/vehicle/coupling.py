@@ -16,6 +16,8 @@ may end inside a vehicle step (a command's time splits the fleet's steps).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..physics import kernel as thruster_kernel
@@ -88,9 +90,10 @@ def _vehicle_update(maps, vstate, vcoef, work, tau, held, h):  # pragma: no cove
     sums = _INFLOW + count
     # the wrench in locals: a sum in ``work`` would be stored and reloaded at every term
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+    mean = 1.0 / held       # one division, not 2N
     for i in range(count):
-        thrust = work[sums + i] / held
-        axial = work[sums + count + i] / held
+        thrust = work[sums + i] * mean
+        axial = work[sums + count + i] * mean
         t0 += maps[6, i] * thrust + maps[12, i] * axial
         t1 += maps[7, i] * thrust + maps[13, i] * axial
         t2 += maps[8, i] * thrust + maps[14, i] * axial
@@ -232,24 +235,23 @@ _scale = thruster_kernel._quadrant_scale
 _heun_stage = thruster_kernel._heun_stage
 _vehicle_step = vehicle_kernel.step_one
 _supplied_rows = thruster_kernel._coupled_rows
-_compiled = []
-_compiled_supplied = []
 
 
+@functools.cache
 def _compile():
-    global _scale, _heun_stage, _finite, _held_advance_speeds, _vehicle_update, _vehicle_step
+    global _scale, _heun_stage, _finite, _held_advance_speeds, _vehicle_update
+    global _vehicle_step
     thruster_kernel.clear_stale_cache(__file__, thruster_kernel.__file__, vehicle_kernel.__file__)
     if not (thruster_kernel.available() and vehicle_kernel.available()):
         return None
     import numba
-    # physics.kernel's Heun stage (eqs. 2-6), compiled with its loops (inlined where called)
+    # physics.kernel's Heun stage (eqs. 2-6) and four-quadrant scale, compiled with its
+    # loops (inlined where called)
+    thruster_kernel.four_quadrant_kernel()
     _heun_stage = thruster_kernel._heun_stage
+    _scale = thruster_kernel._quadrant_scale
     f64 = numba.float64
     vector, matrix = f64[::1], f64[:, ::1]
-    _scale = numba.njit(f64(f64, f64, matrix, numba.int64), cache=True, nogil=True,
-                        inline='always')(thruster_kernel._quadrant_scale.py_func
-                                         if hasattr(thruster_kernel._quadrant_scale, 'py_func')
-                                         else thruster_kernel._quadrant_scale)
     _finite = numba.njit(inline='always', nogil=True)(_finite)
     # Once a vehicle step, inlined too: a call passes each array as its parts (pointer,
     # shape, strides, ...), which cost a vehicle step as much as its RK4 arithmetic.  The
@@ -262,6 +264,7 @@ def _compile():
     return numba.njit(signature, cache=True, nogil=True)(_loop)
 
 
+@functools.cache
 def _compile_supplied():
     global _supplied_rows
     thruster_kernel.clear_stale_cache(__file__, thruster_kernel.__file__, vehicle_kernel.__file__)
@@ -285,9 +288,7 @@ def _compile_supplied():
 
 def supplied_step():
     """The compiled loop with the HPU (compiled on first use), or None without numba."""
-    if not _compiled_supplied:
-        _compiled_supplied.append(_compile_supplied())
-    return _compiled_supplied[0]
+    return _compile_supplied()
 
 
 def available() -> bool:
@@ -297,9 +298,7 @@ def available() -> bool:
 
 def coupled_step():
     """The compiled loop (compiled on first use), or None without numba."""
-    if not _compiled:
-        _compiled.append(_compile())
-    return _compiled[0]
+    return _compile()
 
 
 def constant_table(count: int) -> np.ndarray:

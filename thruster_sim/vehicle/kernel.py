@@ -78,26 +78,29 @@ def _derivative(s, tau, t, c):  # pragma: no cover - compiled
     p, q, r = s[10], s[11], s[12]
     sc = _SCALARS
     weight, buoyancy = c[sc], c[sc + 1]
-    # the current, world frame: ramp fraction and its rate
-    duration = c[sc + 12]
-    frac, rate = 1.0, 0.0
-    if duration > 0.0:
-        x = (t - c[sc + 11]) / duration
-        if x < 0.0:  # right-continuous at the kinks, as WaterCurrent
-            frac = 0.0
-        elif x < 1.0:
-            frac, rate = x, 1.0 / duration
-    cwx, cwy, cwz = c[sc + 8] * frac, c[sc + 9] * frac, c[sc + 10] * frac
-    awx, awy, awz = c[sc + 8] * rate, c[sc + 9] * rate, c[sc + 10] * rate
-    # in the body: R^T V_c, and d/dt (R^T V_c) = R^T dV_c/dt - omega x (R^T V_c)
-    cu = r00 * cwx + r10 * cwy + r20 * cwz
-    cv = r01 * cwx + r11 * cwy + r21 * cwz
-    cw = r02 * cwx + r12 * cwy + r22 * cwz
-    dcu = r00 * awx + r10 * awy + r20 * awz - (q * cw - r * cv)
-    dcv = r01 * awx + r11 * awy + r21 * awz - (r * cu - p * cw)
-    dcw = r02 * awx + r12 * awy + r22 * awz - (p * cv - q * cu)
-    # nu_r = nu - nu_c (the current has no angular part)
-    ur, vr, wr = u - cu, v - cv, w - cw
+    # nu_r = nu - nu_c (the current has no angular part) and d(nu_c)/dt, in the body
+    ur, vr, wr = u, v, w
+    dcu = dcv = dcw = 0.0
+    if c[sc + 8] != 0.0 or c[sc + 9] != 0.0 or c[sc + 10] != 0.0:
+        # the current, world frame: ramp fraction and its rate
+        duration = c[sc + 12]
+        frac, rate = 1.0, 0.0
+        if duration > 0.0:
+            x = (t - c[sc + 11]) / duration
+            if x < 0.0:  # right-continuous at the kinks, as WaterCurrent
+                frac = 0.0
+            elif x < 1.0:
+                frac, rate = x, 1.0 / duration
+        cwx, cwy, cwz = c[sc + 8] * frac, c[sc + 9] * frac, c[sc + 10] * frac
+        awx, awy, awz = c[sc + 8] * rate, c[sc + 9] * rate, c[sc + 10] * rate
+        # R^T V_c, and d/dt (R^T V_c) = R^T dV_c/dt - omega x (R^T V_c)
+        cu = r00 * cwx + r10 * cwy + r20 * cwz
+        cv = r01 * cwx + r11 * cwy + r21 * cwz
+        cw = r02 * cwx + r12 * cwy + r22 * cwz
+        dcu = r00 * awx + r10 * awy + r20 * awz - (q * cw - r * cv)
+        dcv = r01 * awx + r11 * awy + r21 * awz - (r * cu - p * cw)
+        dcw = r02 * awx + r12 * awy + r22 * awz - (p * cv - q * cu)
+        ur, vr, wr = u - cu, v - cv, w - cw
     # Coriolis of M_RB (Theorem 3.2): [w x a; v x a + w x b], a, b = rows of M_RB nu
     diagonal = c[sc + 14] != 0.0
     if diagonal:
