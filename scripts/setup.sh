@@ -59,8 +59,10 @@ set +u
 set -u
 
 # Compile the numba kernels into the caches of the installed package (what the executables
-# run; from outside the source tree) and of the source tree (what in-process tests import).
+# run; from outside the source tree) and of the source tree (what in-process tests import:
+# first on the path, before the installed package install/setup.bash put there).
 # Otherwise the first fleet with the HPU or the vehicle spends ~30 s of CPU compiling before
 # it publishes, more on a busy machine. Cached: a second run takes about a second.
 (cd / && python "$ROOT/scripts/warm_kernels.py") || echo "setup: warm_kernels.py failed" >&2
-python scripts/warm_kernels.py || echo "setup: warm_kernels.py failed" >&2
+PYTHONPATH="$ROOT${PYTHONPATH:+:$PYTHONPATH}" python scripts/warm_kernels.py \
+    || echo "setup: warm_kernels.py failed" >&2

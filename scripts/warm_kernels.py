@@ -21,4 +21,6 @@ for hpu in (True, False):
         fleet = FleetSystem(layout, [{}] * 8, hpu=hpu, vehicle=vehicle)
         fleet.command_thrust(0, 1000.0, 0)
         fleet.advance_to(20_000_000)
-print(f'kernels compiled in {time.monotonic() - start:.1f} s')
+import thruster_sim  # noqa: E402
+
+print(f'kernels of {thruster_sim.__path__[0]} compiled in {time.monotonic() - start:.1f} s')

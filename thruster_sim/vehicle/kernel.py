@@ -221,13 +221,15 @@ def _stage(s, a, k):  # pragma: no cover - compiled, inlined
 def _advance(s, tau, coef, t, h, substeps):  # pragma: no cover - compiled
     """RK4-advance one state ``s`` (13,) in place by ``substeps`` steps of ``h`` from ``t``."""
     half, sixth, t0 = 0.5 * h, h / 6.0, t
+    # the wrench as scalars: the derivative is called with no array but the coefficients
+    wrench = (tau[0], tau[1], tau[2], tau[3], tau[4], tau[5])
     for step in range(substeps):
         t = t0 + step * h  # not a running sum, whose rounding would drift past a ramp's ends
         x = (s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], s[10], s[11], s[12])
-        k1 = _derivative(x, tau, t, coef)
-        k2 = _derivative(_stage(x, half, k1), tau, t + half, coef)
-        k3 = _derivative(_stage(x, half, k2), tau, t + half, coef)
-        k4 = _derivative(_stage(x, h, k3), tau, t + h, coef)
+        k1 = _derivative(x, wrench, t, coef)
+        k2 = _derivative(_stage(x, half, k1), wrench, t + half, coef)
+        k3 = _derivative(_stage(x, half, k2), wrench, t + half, coef)
+        k4 = _derivative(_stage(x, h, k3), wrench, t + h, coef)
         qx = x[3] + sixth * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
         qy = x[4] + sixth * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
         qz = x[5] + sixth * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
