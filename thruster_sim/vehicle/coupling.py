@@ -16,6 +16,8 @@ may end inside a vehicle step (a command's time splits the fleet's steps).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..physics import kernel as thruster_kernel
@@ -27,8 +29,7 @@ __all__ = ['available', 'coupled_step', 'maps_rows', 'scales_differ', 'supplied_
 # ``work`` (one vector a vehicle, kept between calls): hold (4: physics steps since the
 # vehicle's last step on the grid, physics steps summed since it or a reset, physics steps
 # per vehicle step, the time the sums started), tau (6: the last vehicle step's body
-# wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster), the
-# vehicle kernel's scratch.  ``maps`` (21, N): G^T (6 rows: V_A = G nu), the body wrench of
+# wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster).  ``maps`` (21, N): G^T (6 rows: V_A = G nu), the body wrench of
 # unit thrusts (6) and of unit axial torques (6), then thrust_per_w2 and torque_per_w2
 # times the reaction sign (2), then (the HPU's loop) thrust_per_w2 without the fault
 # factor (1), then in column 0 the four-quadrant flag (1: ``scales_differ`` of the tables,
@@ -41,7 +42,7 @@ _THRUST_FACTOR = thruster_kernel.THRUST_FACTOR_ROW
 
 def work_size(count: int) -> int:
     """Length of the ``work`` vector for ``count`` thrusters."""
-    return _INFLOW + 3 * count + vehicle_kernel.SCRATCH_SIZE
+    return _INFLOW + 3 * count
 
 
 def maps_rows() -> int:
@@ -80,19 +81,19 @@ def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled, in
         work[_INFLOW + i] = va
 
 
-def _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held,
-                    h):  # pragma: no cover - compiled, inlined
+def _vehicle_update(maps, vstate, vcoef, work, tau, held, h):  # pragma: no cover - compiled
     """The mean body wrench of the ``held`` physics steps summed in ``work`` into its tau,
     one RK4 step of the vehicle over them, the sums cleared, V_A of the new state held.
-    ``tau`` and ``scratch`` are the views of ``work``'s tau and the vehicle kernel's scratch,
-    made once a call by the loop (a view costs an atomic reference count)."""
+    ``tau`` is the view of ``work``'s tau, made once a call by the loop (a view costs an
+    atomic reference count)."""
     count = maps.shape[1]
     sums = _INFLOW + count
     # the wrench in locals: a sum in ``work`` would be stored and reloaded at every term
     t0 = t1 = t2 = t3 = t4 = t5 = 0.0
+    mean = 1.0 / held       # one division, not 2N
     for i in range(count):
-        thrust = work[sums + i] / held
-        axial = work[sums + count + i] / held
+        thrust = work[sums + i] * mean
+        axial = work[sums + count + i] * mean
         t0 += maps[6, i] * thrust + maps[12, i] * axial
         t1 += maps[7, i] * thrust + maps[13, i] * axial
         t2 += maps[8, i] * thrust + maps[14, i] * axial
@@ -103,7 +104,7 @@ def _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held,
         work[sums + count + i] = 0.0
     work[_TAU], work[_TAU + 1], work[_TAU + 2] = t0, t1, t2
     work[_TAU + 3], work[_TAU + 4], work[_TAU + 5] = t3, t4, t5
-    _vehicle_step(vstate, tau, vcoef, scratch, work[3], h * held, 1)
+    _vehicle_step(vstate, tau, vcoef, work[3], h * held, 1)
     _held_advance_speeds(maps, vstate, work)
 
 
@@ -125,7 +126,7 @@ def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, v
     ratio = int(work[2])
     phase, held = int(work[0]), int(work[1])
     four_quadrant = maps[_FLAG_ROW, 0] != 0.0
-    tau, scratch = work[_TAU:_TAU + 6], work[sums + 2 * count:]
+    tau = work[_TAU:_TAU + 6]
     row = 0
     while row < rows:
         if held == 0:
@@ -175,7 +176,7 @@ def _loop(x, p, w, voltages, coef, decay, h, kq_table, kt_table, maps, vstate, v
         phase += block
         held += block
         if phase == ratio:
-            _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held, h)
+            _vehicle_update(maps, vstate, vcoef, work, tau, held, h)
             phase = held = 0
     work[0], work[1] = phase, held
     return True
@@ -207,7 +208,7 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
     # as with its own (found from the K_Q table alone).
     four_quadrant = maps[_FLAG_ROW, 0] != 0.0
     loads, sum_row = maps[18:20], work[sums:sums + 2 * count]
-    tau, scratch = work[_TAU:_TAU + 6], work[sums + 2 * count:]
+    tau = work[_TAU:_TAU + 6]
     row = 0
     while row < rows:
         if held == 0:
@@ -224,7 +225,7 @@ def _supplied_loop(x, p, w, ps, qc, voltages, tarr, harr, index, h, kq_table, kt
         phase += block
         held += block
         if phase == ratio:
-            _vehicle_update(maps, vstate, vcoef, work, tau, scratch, held, h)
+            _vehicle_update(maps, vstate, vcoef, work, tau, held, h)
             phase = held = 0
     work[0], work[1] = phase, held
     return True
@@ -234,23 +235,23 @@ _scale = thruster_kernel._quadrant_scale
 _heun_stage = thruster_kernel._heun_stage
 _vehicle_step = vehicle_kernel.step_one
 _supplied_rows = thruster_kernel._coupled_rows
-_compiled = []
-_compiled_supplied = []
 
 
+@functools.cache
 def _compile():
-    global _scale, _heun_stage, _finite, _held_advance_speeds, _vehicle_update, _vehicle_step
+    global _scale, _heun_stage, _finite, _held_advance_speeds, _vehicle_update
+    global _vehicle_step
+    thruster_kernel.clear_stale_cache(__file__, thruster_kernel.__file__, vehicle_kernel.__file__)
     if not (thruster_kernel.available() and vehicle_kernel.available()):
         return None
     import numba
-    # physics.kernel's Heun stage (eqs. 2-6), compiled with its loops (inlined where called)
+    # physics.kernel's Heun stage (eqs. 2-6) and four-quadrant scale, compiled with its
+    # loops (inlined where called)
+    thruster_kernel.four_quadrant_kernel()
     _heun_stage = thruster_kernel._heun_stage
+    _scale = thruster_kernel._quadrant_scale
     f64 = numba.float64
     vector, matrix = f64[::1], f64[:, ::1]
-    _scale = numba.njit(f64(f64, f64, matrix, numba.int64), cache=True, nogil=True,
-                        inline='always')(thruster_kernel._quadrant_scale.py_func
-                                         if hasattr(thruster_kernel._quadrant_scale, 'py_func')
-                                         else thruster_kernel._quadrant_scale)
     _finite = numba.njit(inline='always', nogil=True)(_finite)
     # Once a vehicle step, inlined too: a call passes each array as its parts (pointer,
     # shape, strides, ...), which cost a vehicle step as much as its RK4 arithmetic.  The
@@ -263,8 +264,10 @@ def _compile():
     return numba.njit(signature, cache=True, nogil=True)(_loop)
 
 
+@functools.cache
 def _compile_supplied():
     global _supplied_rows
+    thruster_kernel.clear_stale_cache(__file__, thruster_kernel.__file__, vehicle_kernel.__file__)
     if coupled_step() is None:
         return None
     if thruster_kernel.coupled_kernel() is None:
@@ -285,9 +288,7 @@ def _compile_supplied():
 
 def supplied_step():
     """The compiled loop with the HPU (compiled on first use), or None without numba."""
-    if not _compiled_supplied:
-        _compiled_supplied.append(_compile_supplied())
-    return _compiled_supplied[0]
+    return _compile_supplied()
 
 
 def available() -> bool:
@@ -297,9 +298,7 @@ def available() -> bool:
 
 def coupled_step():
     """The compiled loop (compiled on first use), or None without numba."""
-    if not _compiled:
-        _compiled.append(_compile())
-    return _compiled[0]
+    return _compile()
 
 
 def constant_table(count: int) -> np.ndarray:
