@@ -16,7 +16,11 @@ model alone.  The vehicle's cost is the difference of the two, in the same run:
 both at ``vehicle_step_s`` = 10 ms (the default) and 1 ms (one vehicle step per physics
 step); and, for comparison with earlier rounds,
 (c) the old figures: one vehicle RK4 step (``VehicleModel.step``) against one core step
-    (``HydraulicThrusterModel.step``), per call and 1000 in a call, and the numpy references.
+    (``HydraulicThrusterModel.step``), per call and 1000 in a call, and the numpy references;
+(d) with the HPU, two parts of (b) alone: the thrust and torque sums the vehicle's mean wrench
+    needs at every physics step (the HPU kernel, ``physics.kernel.coupled_kernel()``, over
+    1000 steps with its ``accumulate`` flag on against off), and one RK4 step every 10 ms
+    (from (c)); their sum is what (b) costs at the least, before the loop's own plumbing.
 Measurements are interleaved repetitions, so that all see the same machine load; each
 figure is the median over repetitions of the mean CPU time of a batch of calls.
 Everything runs on one core in this process; no ROS process is started.
@@ -133,11 +137,12 @@ def main(argv=None) -> int:
     current = WaterCurrent((0.3, 0.2, 0.0), ramp_start_s=0.0, ramp_duration_s=1e9)
     vehicle = VehicleModel(params, current=current)
     vehicle_reference = VehicleModel(params, current=current, compiled=False)
+    still_water = VehicleModel(params)      # as in the fleet's compiled loops
 
     def moving():
         return state_at_rest((0.0, 0.0, -50.0), (0.01, 0.02, 0.3, 0.95),
                              (0.8, 0.1, -0.05, 0.01, 0.02, 0.05))
-    vehicle_state, reference_vehicle_state = moving(), moving()
+    vehicle_state, reference_vehicle_state, still_state = moving(), moving(), moving()
     wrench = np.array([8000.0, 500.0, -300.0, 50.0, -80.0, 400.0])
     dt = DEFAULT_STEP_S
     old = {
@@ -146,6 +151,8 @@ def main(argv=None) -> int:
         'core 1000 a call': lambda: thrusters.step(thruster_state, VOLTAGES, dt, substeps=1000),
         'vehicle 1000 a call': lambda: vehicle.step(vehicle_state, wrench, dt, 1.0,
                                                     substeps=1000),
+        'still water 1000 a call': lambda: still_water.step(still_state, wrench, dt, 1.0,
+                                                            substeps=1000),
     }
     for pair in pairs:
         for call in (pair.vehicle, pair.core):
@@ -153,6 +160,33 @@ def main(argv=None) -> int:
             call(long_run)
     for call in old.values():
         call()
+
+    # (d) the HPU kernel over 1000 steps with and without the sums, at the V_A held
+    sums_calls = {}
+    steps = thruster_kernel.coupled_kernel()
+    for pair in pairs:
+        if not hasattr(pair.model, '_harr') or pair.part.vehicle_step_s != 0.01:
+            continue
+        model, state = pair.model, pair.model.initial_state()
+        model._inflow[:] = pair.inflow if pair.with_inflow else 0.0
+        loads = np.ascontiguousarray([model.thrust_factor * model.thruster_model.thrust_per_w2,
+                                      model.thruster_model.torque_per_w2])
+        sums = np.zeros(2 * model.count)
+        flag = coupling.scales_differ(model._kq_table, model._kt_table)
+        model._decay(DEFAULT_STEP_S)
+        t = state.thrusters
+
+        def kernel_call(accumulate, model=model, state=state, t=t, loads=loads, sums=sums,
+                        flag=flag):
+            steps(t.spool_position_m, t.load_pressure_Pa, t.shaft_speed_rad_s,
+                  state.supply_pressure_Pa, state.pump_flow_m3_s, long_run, 1, model._tarr,
+                  model._harr, model._index, DEFAULT_STEP_S, model._kq_table, flag, loads,
+                  sums, model._kt_table, accumulate)
+            sums[:] = 0.0
+        sums_calls[pair.label] = ({'on': lambda f=kernel_call: f(True),
+                                   'off': lambda f=kernel_call: f(False)}, {'on': [], 'off': []})
+        kernel_call(True)
+        kernel_call(False)
 
     per_call = {p.label: {'vehicle': [], 'core': []} for p in pairs}
     amortised = {p.label: {'vehicle': [], 'core': []} for p in pairs}
@@ -168,10 +202,14 @@ def main(argv=None) -> int:
                 batch_time(lambda: pair.vehicle(long_run), long_calls) / 1000)
             amortised[pair.label]['core'].append(
                 batch_time(lambda: pair.core(long_run), long_calls) / 1000)
+        for calls_of, times in sums_calls.values():
+            for key in ('on', 'off'):
+                times[key].append(batch_time(calls_of[key], long_calls) / 1000)
         for name, call in old.items():
             per = 1000 if '1000' in name else 1
             old_times[name].append(batch_time(call, max(calls // per, 3)) / per)
         vehicle_state[:] = moving()
+        still_state[:] = moving()
     reference = {
         'core': median(batch_time(lambda: thruster_reference.step(reference_state, VOLTAGES, dt),
                                   calls // 20) for _ in range(max(repeats // 4, 3))),
@@ -213,6 +251,15 @@ def main(argv=None) -> int:
         print(f'  {label:32s} core {us(c)}   vehicle {us(v)}   ratio {v / c:6.1%}')
     print(f'  {"numpy reference, per call":32s} core {us(reference["core"])}   vehicle '
           f'{us(reference["vehicle"])}   ratio {reference["vehicle"] / reference["core"]:6.1%}')
+    print('(d) with the HPU, per simulated ms against (b)\'s core: the sums the mean wrench '
+          'needs (HPU kernel, accumulate on - off) and one RK4 step every 10 ms (no current, '
+          'as in the compiled loops)')
+    rk4 = median(old_times['still water 1000 a call']) / 10
+    for label, (_, times) in sums_calls.items():
+        core = median(amortised[label]['core'])
+        cost = median(times['on']) - median(times['off'])
+        print(f'  {label}  sums {us(cost)} ({cost / core:6.1%})  + RK4 {us(rk4)} '
+              f'({rk4 / core:6.1%})  = {(cost + rk4) / core:6.1%} of the core at the least')
     worst = {part: max(r for p, _, r in verdicts if p == part) for part in ('(a)', '(b)')}
     for part, ratio in worst.items():
         verdict = 'met' if ratio <= TARGET else 'MISSED'
