@@ -10,8 +10,9 @@ small-array calls; this loop does the same arithmetic in well under one.  Used w
 water current (``nu_r = nu``); with one the reference runs.  ``supplied_step`` is the same
 with the thrusters fed by the HPU (``physics.hpu.SuppliedThrusterModel``): each vehicle step
 runs the thrusters and the supply line through ``physics.kernel``'s coupled steps at the held
-V_A, which sum the thrusts and torques of its physics steps.  Both loops keep the vehicle step in progress between calls in ``work`` (below): a call
-may end inside a vehicle step (a command's time splits the fleet's steps).
+V_A, which sum the thrusts and torques of its physics steps.  Both loops keep the vehicle
+step in progress between calls in ``work`` (below): a call may end inside a vehicle step (a
+command's time splits the fleet's steps).
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ __all__ = ['available', 'coupled_step', 'maps_rows', 'scales_differ', 'supplied_
 # ``work`` (one vector a vehicle, kept between calls): hold (4: physics steps since the
 # vehicle's last step on the grid, physics steps summed since it or a reset, physics steps
 # per vehicle step, the time the sums started), tau (6: the last vehicle step's body
-# wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster).  ``maps`` (21, N): G^T (6 rows: V_A = G nu), the body wrench of
+# wrench), V_A (N, held), the sums (2N: thrust, then reaction torque, per thruster).
+# ``maps`` (22, N): G^T (6 rows: V_A = G nu), the body wrench of
 # unit thrusts (6) and of unit axial torques (6), then thrust_per_w2 and torque_per_w2
 # times the reaction sign (2), then (the HPU's loop) thrust_per_w2 without the fault
 # factor (1), then in column 0 the four-quadrant flag (1: ``scales_differ`` of the tables,

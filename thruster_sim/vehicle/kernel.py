@@ -52,6 +52,13 @@ def _row(c, base, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled, inlin
             + c[base + 4] * x4 + c[base + 5] * x5)
 
 
+def _product(c, base, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled, inlined
+    """The 6 x 6 matrix at ``base`` in ``c`` times (x0 .. x5), a 6-tuple, each row as ``_row``."""
+    return (_row(c, base, x0, x1, x2, x3, x4, x5), _row(c, base + 6, x0, x1, x2, x3, x4, x5),
+            _row(c, base + 12, x0, x1, x2, x3, x4, x5), _row(c, base + 18, x0, x1, x2, x3, x4, x5),
+            _row(c, base + 24, x0, x1, x2, x3, x4, x5), _row(c, base + 30, x0, x1, x2, x3, x4, x5))
+
+
 def _pick(k, x0, x1, x2, x3, x4, x5):  # pragma: no cover - compiled, inlined
     """Component ``k`` of (x0 .. x5)."""
     if k < 3:
@@ -109,18 +116,8 @@ def _derivative(s, tau, t, c):  # pragma: no cover - compiled
         ar0, ar1, ar2 = c[_MA] * ur, c[_MA + 7] * vr, c[_MA + 14] * wr
         br0, br1, br2 = c[_MA + 21] * p, c[_MA + 28] * q, c[_MA + 35] * r
     else:
-        a0 = _row(c, _MRB, u, v, w, p, q, r)
-        a1 = _row(c, _MRB + 6, u, v, w, p, q, r)
-        a2 = _row(c, _MRB + 12, u, v, w, p, q, r)
-        b0 = _row(c, _MRB + 18, u, v, w, p, q, r)
-        b1 = _row(c, _MRB + 24, u, v, w, p, q, r)
-        b2 = _row(c, _MRB + 30, u, v, w, p, q, r)
-        ar0 = _row(c, _MA, ur, vr, wr, p, q, r)
-        ar1 = _row(c, _MA + 6, ur, vr, wr, p, q, r)
-        ar2 = _row(c, _MA + 12, ur, vr, wr, p, q, r)
-        br0 = _row(c, _MA + 18, ur, vr, wr, p, q, r)
-        br1 = _row(c, _MA + 24, ur, vr, wr, p, q, r)
-        br2 = _row(c, _MA + 30, ur, vr, wr, p, q, r)
+        a0, a1, a2, b0, b1, b2 = _product(c, _MRB, u, v, w, p, q, r)
+        ar0, ar1, ar2, br0, br1, br2 = _product(c, _MA, ur, vr, wr, p, q, r)
     # restoring g(eta): f_g = R^T (0, 0, -W), f_b = R^T (0, 0, B) (world z up)
     net = buoyancy - weight
     fx, fy, fz = r20 * net, r21 * net, r22 * net
@@ -186,12 +183,7 @@ def _derivative(s, tau, t, c):  # pragma: no cover - compiled
         du, dv, dw = c[_MINV] * f0, c[_MINV + 7] * f1, c[_MINV + 14] * f2
         dp, dq, dr = c[_MINV + 21] * f3, c[_MINV + 28] * f4, c[_MINV + 35] * f5
     else:
-        du = _row(c, _MINV, f0, f1, f2, f3, f4, f5)
-        dv = _row(c, _MINV + 6, f0, f1, f2, f3, f4, f5)
-        dw = _row(c, _MINV + 12, f0, f1, f2, f3, f4, f5)
-        dp = _row(c, _MINV + 18, f0, f1, f2, f3, f4, f5)
-        dq = _row(c, _MINV + 24, f0, f1, f2, f3, f4, f5)
-        dr = _row(c, _MINV + 30, f0, f1, f2, f3, f4, f5)
+        du, dv, dw, dp, dq, dr = _product(c, _MINV, f0, f1, f2, f3, f4, f5)
     # kinematics: position rate R nu_1, quaternion rate 1/2 q (x) (omega, 0)
     return (r00 * u + r01 * v + r02 * w,
             r10 * u + r11 * v + r12 * w,
@@ -279,7 +271,7 @@ def _step_many(states, wrenches, coef, t, h, substeps):  # pragma: no cover - co
 
 def _compile():
     """Return the compiled (one, many) step functions, or (None, None) without numba."""
-    global _row, _pick, _derivative, _damping_row, _stage, _advance
+    global _row, _product, _pick, _derivative, _damping_row, _stage, _advance
     if os.environ.get('THRUSTER_SIM_NUMBA', '1').strip().lower() in ('0', 'false', 'no', 'off'):
         return None, None
     try:
@@ -297,6 +289,7 @@ def _compile():
     # compiled for a minute and ran no faster.
     inline = {'inline': 'always', 'nogil': True}
     _row = numba.njit(**inline)(_row)
+    _product = numba.njit(**inline)(_product)
     _pick = numba.njit(**inline)(_pick)
     _damping_row = numba.njit(**inline)(_damping_row)
     _stage = numba.njit(**inline)(_stage)
