@@ -1,4 +1,4 @@
-"""numba's cache of a kernel that inlines another file's code, and ``physics.numba_cache``.
+"""numba's cache of a kernel that inlines another file's code, and ``thruster_sim.numba_cache``.
 
 Each run is a fresh interpreter (numba's dispatchers in this one would answer from memory):
 two small modules in a temporary directory, ``user.py`` inlining ``dep.py``'s function into
@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from thruster_sim.physics import kernel, numba_cache
+from thruster_sim import numba_cache
+from thruster_sim.physics import kernel
 from thruster_sim.vehicle import coupling
 from thruster_sim.vehicle import kernel as vehicle_kernel
 

@@ -29,7 +29,7 @@ import os
 
 import numpy as np
 
-from . import numba_cache
+from .. import numba_cache
 
 _TWO_PI = 2.0 * math.pi
 
