@@ -155,6 +155,22 @@ def test_a_start_up_failure_after_the_supervisor_leaves_no_bag(tmp_path):
     assert sorted(p.name for p in bags.iterdir()) == ['earlier']
 
 
+def test_validate_stops_on_sigint_also_when_started_with_it_ignored(tmp_path):
+    """A script's background job starts with SIGINT ignored (POSIX), and so does every
+    process it starts: validate takes SIGINT over as the other executables do, so an
+    interrupted check still says so and exits 130 rather than running on to "PASS"."""
+    validate = subprocess.Popen(
+        [str(executable('validate')), '--out', str(tmp_path / 'v')], stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    first = validate.stdout.readline()
+    assert 'running the paper' in first, first
+    validate.send_signal(signal.SIGINT)
+    rest = validate.communicate(timeout=60)[0]
+    assert validate.returncode == 130, first + rest
+    assert 'interrupted: no verdict' in rest and 'PASS' not in rest
+
+
 @pytest.mark.parametrize('pattern', ['SIGINT', 'SIGTERM', 'SIGINT_SIGINT_SIGTERM'])
 def test_manoeuvre_exits_0_and_validate_does_not_pass_when_stopped(tmp_path, probe, pattern):
     manoeuvre = Process('manoeuvre', log_dir=tmp_path)   # no fleet: it waits for body_wrench

@@ -125,19 +125,28 @@ def _interrupted(signum, frame) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``validate`` executable; Ctrl-C or SIGTERM end it with 130."""
-    previous = signal.signal(signal.SIGTERM, _interrupted)
+    """Entry point of the ``validate`` executable; SIGINT (Ctrl-C) or SIGTERM end it with 130.
+
+    Both are taken over as the other executables take them (``signals.StopSignals``), also
+    when the process started with SIGINT ignored (a script's background job): a check that
+    cannot be stopped would pass where it was meant to be interrupted.
+    """
+    program = argv is None
+    stops = (signal.SIGINT, signal.SIGTERM)
+    previous = {signum: signal.signal(signum, _interrupted) for signum in stops}
     try:
         return _validate(argv)
     except KeyboardInterrupt:
         # Later signals must not turn the one-line message into a traceback.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        for signum in stops:
+            signal.signal(signum, signal.SIG_IGN)
         _logger().error('interrupted: no verdict')
         return INTERRUPTED
     finally:
-        if signal.getsignal(signal.SIGTERM) is _interrupted:
-            signal.signal(signal.SIGTERM, previous)
+        # As the program: a signal after the verdict cannot change its exit status; called
+        # in-process: the caller's handlers back.
+        for signum, handler in previous.items():
+            signal.signal(signum, signal.SIG_IGN if program else handler)
 
 
 def _validate(argv: list[str] | None) -> int:
