@@ -54,7 +54,7 @@ from thruster_sim.layout import load_layout  # noqa: E402
 from thruster_sim.physics import kernel as thruster_kernel  # noqa: E402
 from thruster_sim.physics.model import DEFAULT_STEP_S, HydraulicThrusterModel  # noqa: E402
 from thruster_sim.propeller_curves import load_propeller_curve  # noqa: E402
-from thruster_sim.vehicle import (VehicleModel, WaterCurrent, coupling, kernel,  # noqa: E402
+from thruster_sim.vehicle import (VehicleModel, WaterCurrent, coupling,  # noqa: E402
                                   load_vehicle_parameters, state_at_rest)
 
 TARGET = 0.20

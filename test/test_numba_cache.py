@@ -50,7 +50,8 @@ import numba
 def own(x):
     return x - 1.0
 '''
-# argv: numba_cache.py, 'clear' or 'plain'
+# argv: numba_cache.py, 'clear', 'plain' or 'edited-while-running' (dep.py edited on disk
+# after this process imported it, before it compiles: its stamp is the one of its import)
 RUN = '''
 import importlib.util
 import json
@@ -64,8 +65,13 @@ import other
 import user
 
 removed = None
+dep_file = Path(user.__file__).with_name('dep.py')
 if sys.argv[2] == 'clear':
-    removed = numba_cache.clear_stale(user.__file__, Path(user.__file__).with_name('dep.py'))
+    removed = numba_cache.clear_stale(user.__file__, dep_file)
+elif sys.argv[2] == 'edited-while-running':
+    imported = numba_cache.snapshot([user.__file__, dep_file])
+    dep_file.write_text(dep_file.read_text().replace('x + 1.0', 'x + 100.0'))
+    removed = numba_cache.clear_stale(user.__file__, dep_file, stamp=imported)
 compiled = user.compile_kernel()
 print(json.dumps({'result': compiled(1.0), 'removed': removed, 'other': other.own(1.0),
                   'hits': sum(compiled.stats.cache_hits.values()),
@@ -80,8 +86,9 @@ def modules(tmp_path):
         (tmp_path / f'{name}.py').write_text(text)
 
     def run(mode, **environment):
-        env = {**os.environ, 'PYTHONPATH': str(tmp_path), **environment}
-        env.pop('NUMBA_DISABLE_JIT', None)
+        env = {name: value for name, value in os.environ.items()
+               if name not in ('NUMBA_DISABLE_JIT', 'NUMBA_CACHE_DIR')}
+        env.update(PYTHONPATH=str(tmp_path), **environment)     # a cache directory if named
         done = subprocess.run([sys.executable, '-B', str(tmp_path / 'run.py'),
                                numba_cache.__file__, mode], cwd=tmp_path, env=env,
                               capture_output=True, text=True, timeout=120)
@@ -129,6 +136,18 @@ def test_an_edit_of_the_inlined_file_clears_the_stale_kernel_and_nothing_else(mo
     assert _entries(tmp_path, 'other') == other
     assert stamp.read_text().strip() == numba_cache.sources_stamp(
         [tmp_path / 'user.py', tmp_path / 'dep.py'])
+
+
+@needs_kernel
+def test_a_process_that_compiles_code_older_than_the_files_leaves_a_stamp_that_clears(
+        modules, tmp_path):
+    """An edit (or a checkout) between a process's import and its compile: it compiles and
+    caches the old code (4) under the stamp of what it imported, so the next process, with
+    the edited files, clears that entry and compiles the new code (202), not the stale one."""
+    running = modules('edited-while-running')
+    assert running['result'] == 4.0
+    after = modules('clear')
+    assert (after['removed'], after['result'], after['misses']) == (True, 202.0, 1)
 
 
 @needs_kernel

@@ -163,10 +163,14 @@ def test_validate_stops_on_sigint_also_when_started_with_it_ignored(tmp_path):
         [str(executable('validate')), '--out', str(tmp_path / 'v')], stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
-    first = validate.stdout.readline()
-    assert 'running the paper' in first, first
-    validate.send_signal(signal.SIGINT)
-    rest = validate.communicate(timeout=60)[0]
+    try:
+        first = validate.stdout.readline()
+        assert 'running the paper' in first, first
+        validate.send_signal(signal.SIGINT)
+        rest = validate.communicate(timeout=60)[0]
+    finally:
+        validate.kill()
+        validate.wait()
     assert validate.returncode == 130, first + rest
     assert 'interrupted: no verdict' in rest and 'PASS' not in rest
 

@@ -275,11 +275,13 @@ def test_an_accelerating_current_drags_the_added_mass_along(quantum, raw, compil
 
 
 @needs_kernel
+@pytest.mark.parametrize('water', ['ramped current', 'still'])
 @pytest.mark.parametrize('matrices', ['diagonal', 'full'])
-def test_compiled_step_equals_the_numpy_reference(quantum, matrices):
+def test_compiled_step_equals_the_numpy_reference(quantum, matrices, water):
     """Both step paths do the same arithmetic: identical states to rounding, every term on.
 
-    The kernel has a shortcut for diagonal matrices (the Quantum's) and the general path.
+    The kernel has shortcuts for diagonal matrices (the Quantum's) and for still water (the
+    current's terms skipped), and the general paths.
     """
     params = quantum
     if matrices == 'full':
@@ -292,7 +294,8 @@ def test_compiled_step_equals_the_numpy_reference(quantum, matrices):
         params = quantum.with_changes(added_mass_derivatives=added, quadratic_damping=quadratic,
                                       linear_damping=linear,
                                       center_of_gravity_m=np.array([0.02, 0.0, -0.05]))
-    current = WaterCurrent((0.3, 0.2, -0.05), ramp_start_s=0.1, ramp_duration_s=0.2)
+    current = (WaterCurrent((0.3, 0.2, -0.05), ramp_start_s=0.1, ramp_duration_s=0.2)
+               if water == 'ramped current' else None)
     compiled = VehicleModel(params, current=current, compiled=True)
     reference = VehicleModel(params, current=current, compiled=False)
     a = state_at_rest((1, 2, -3), (0.1, 0.2, 0.3, 0.9), (0.5, 0.1, -0.2, 0.05, -0.03, 0.1))

@@ -17,7 +17,7 @@ import hashlib
 import os
 from pathlib import Path
 
-__all__ = ['cache_directory', 'clear_stale', 'sources_stamp']
+__all__ = ['cache_directory', 'clear_stale', 'snapshot', 'sources_stamp']
 
 #: The stamp's file name in the cache directory: ``<module>`` + this.
 STAMP_SUFFIX = '.sources.stamp'
@@ -45,18 +45,31 @@ def sources_stamp(files) -> str:
     return digest.hexdigest()
 
 
-def clear_stale(cached_file, *inlined_from) -> bool:
+def snapshot(files) -> str | None:
+    """``sources_stamp`` of ``files`` now, or None when one cannot be read: taken when the
+    module imports, so that the stamp names the code this process compiles, not what is on
+    disk by the time it compiles (an edit or checkout in between)."""
+    try:
+        return sources_stamp(files)
+    except (OSError, ValueError):
+        return None
+
+
+def clear_stale(cached_file, *inlined_from, stamp: str | None = None) -> bool:
     """Remove numba's cache entries of ``cached_file`` when it or a file of ``inlined_from``
     changed since the stamp was written; return True when entries were removed.
 
-    Only that module's own entries (``<module>.*.nbi`` and ``.nbc`` in its cache directory)
-    are removed; call it before the module compiles its kernels.  Without a writable cache
-    directory it does nothing (numba then caches nothing either).
+    ``stamp``: the sources' ``snapshot`` taken when the module was imported (default: the
+    files as they are now).  Only that module's own entries (``<module>.*.nbi`` and ``.nbc``
+    in its cache directory) are removed; call it before the module compiles its kernels.
+    Without a writable cache directory, or sources it cannot read, it does nothing (numba
+    then caches nothing there either, or keys on what it can read).
     """
     cached_file = Path(cached_file)
     module = cached_file.stem
-    stamp = sources_stamp([cached_file, *inlined_from])
     try:
+        if stamp is None:
+            stamp = sources_stamp([cached_file, *inlined_from])
         directory = cache_directory(cached_file)
         stamp_file = directory / (module + STAMP_SUFFIX)
         if stamp_file.is_file() and stamp_file.read_text().strip() == stamp:
@@ -70,8 +83,9 @@ def clear_stale(cached_file, *inlined_from) -> bool:
         temporary = directory / f'{module}{STAMP_SUFFIX}.{os.getpid()}.tmp'
         temporary.write_text(stamp + '\n')
         os.replace(temporary, stamp_file)
-    except (OSError, RuntimeError):
+    except (OSError, RuntimeError, ValueError):
         # no cache directory numba could use (RuntimeError: no locator) or one this process
-        # cannot write: numba caches nothing there either
+        # cannot write: numba caches nothing there either; ValueError: a stamp file that is
+        # not text
         return False
     return removed

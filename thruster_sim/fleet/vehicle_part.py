@@ -179,7 +179,7 @@ class VehiclePart:
     def _finish_vehicle_step(self, held: int, dt_s: float, end_s: float) -> None:
         """One RK4 step of the vehicle over the ``held`` physics steps summed, under their
         mean body wrench; the sums cleared and V_A of the new state (at ``end_s``) held: the
-        next vehicle step starts.  ``coupling._vehicle_update`` does the same arithmetic."""
+        next vehicle step starts.  ``coupling._vehicle_update`` takes the same steps."""
         mean = 1.0 / held
         self.wrench[:] = self.layout.body_wrench(self._sums[0] * mean, self._sums[1] * mean)
         self.model.step(self.state, self.wrench, held * dt_s, self._hold[3])

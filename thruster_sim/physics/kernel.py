@@ -17,8 +17,9 @@ supply-pressure clamp (solving steps 6 and 9) at every stage.
 docs/HPU.md): HPU by HPU, step by step, its thrusters and its supply line in the same Heun
 stages, K_Q scaled by the four-quadrant factor at each thruster's advance speed;
 ``SuppliedThrusterModel`` calls it through ``supplied_kernel`` and keeps the numpy
-reference of it; ``vehicle.coupling`` calls it once a vehicle step, with the thrusts and
-torques of eqs. (6)-(7) summed for the vehicle's mean wrench.  Every loop takes one Heun stage of a thruster from ``_heun_stage``.
+reference of it; ``vehicle.coupling`` inlines its rows (``_coupled_rows``) and runs them once
+a vehicle step, with the thrusts and torques of eqs. (6)-(7) summed for the vehicle's mean
+wrench.  Every loop takes one Heun stage of a thruster from ``_heun_stage``.
 """
 
 from __future__ import annotations
@@ -557,7 +558,8 @@ def compile_loop(function, signature_of):
     return numba.njit(signature_of(numba), cache=True, nogil=True)(function)
 
 
-def clear_stale_cache(cached_file, *inlined_from) -> bool:
+def clear_stale_cache(cached_file, *inlined_from, stamp: str | None = None) -> bool:
     """``numba_cache.clear_stale`` for a module whose cached kernels inline ``inlined_from``'s
     code: call it before that module compiles (does nothing when the kernel is off)."""
-    return step_kernel is not None and numba_cache.clear_stale(cached_file, *inlined_from)
+    return step_kernel is not None and numba_cache.clear_stale(cached_file, *inlined_from,
+                                                               stamp=stamp)

@@ -21,6 +21,7 @@ import functools
 
 import numpy as np
 
+from .. import numba_cache
 from ..physics import kernel as thruster_kernel
 from . import kernel as vehicle_kernel
 
@@ -40,6 +41,9 @@ __all__ = ['available', 'coupled_step', 'maps_rows', 'scales_differ', 'supplied_
 _TAU, _INFLOW = 4, 10
 _FLAG_ROW = 21
 _THRUST_FACTOR = thruster_kernel.THRUST_FACTOR_ROW
+# The loops inline these files' code: their stamp as imported (numba_cache.snapshot).
+_SOURCES = (__file__, thruster_kernel.__file__, vehicle_kernel.__file__)
+_SOURCES_STAMP = numba_cache.snapshot(_SOURCES)
 
 
 def work_size(count: int) -> int:
@@ -83,7 +87,8 @@ def _held_advance_speeds(maps, vstate, work):  # pragma: no cover - compiled, in
         work[_INFLOW + i] = va
 
 
-def _vehicle_update(maps, vstate, vcoef, work, tau, held, h):  # pragma: no cover - compiled
+def _vehicle_update(maps, vstate, vcoef, work, tau, held,
+                    h):  # pragma: no cover - compiled, inlined
     """The mean body wrench of the ``held`` physics steps summed in ``work`` into its tau,
     one RK4 step of the vehicle over them, the sums cleared, V_A of the new state held.
     ``tau`` is the view of ``work``'s tau, made once a call by the loop (a view costs an
@@ -243,7 +248,7 @@ _supplied_rows = thruster_kernel._coupled_rows
 def _compile():
     global _scale, _heun_stage, _finite, _held_advance_speeds, _vehicle_update
     global _vehicle_step
-    thruster_kernel.clear_stale_cache(__file__, thruster_kernel.__file__, vehicle_kernel.__file__)
+    thruster_kernel.clear_stale_cache(*_SOURCES, stamp=_SOURCES_STAMP)
     if not (thruster_kernel.available() and vehicle_kernel.available()):
         return None
     import numba
@@ -269,7 +274,7 @@ def _compile():
 @functools.cache
 def _compile_supplied():
     global _supplied_rows
-    thruster_kernel.clear_stale_cache(__file__, thruster_kernel.__file__, vehicle_kernel.__file__)
+    thruster_kernel.clear_stale_cache(*_SOURCES, stamp=_SOURCES_STAMP)
     if coupled_step() is None:
         return None
     if thruster_kernel.coupled_kernel() is None:

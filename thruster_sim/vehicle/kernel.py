@@ -4,7 +4,7 @@ Why it exists: the numpy step (``dynamics.py``) spends about 170 us per 1 ms
 step in small-array operations, twenty times the eight thrusters' step; the
 fleet steps both at the physics rate.  This is the same arithmetic as
 ``dynamics.VehicleModel._derivative`` written in scalars (the state, the four
-slopes and every intermediate in registers; ``bench/bench_vehicle.py``); the
+slopes and every intermediate in locals, no array stores; ``bench/bench_vehicle.py``); the
 numpy path stays the reference (``test/test_vehicle.py`` checks both agree to
 rounding).  ``THRUSTER_SIM_NUMBA=0`` switches it off, as for the thruster kernel.
 
@@ -195,7 +195,7 @@ def _derivative(s, tau, t, c):  # pragma: no cover - compiled
             du, dv, dw, dp, dq, dr)
 
 
-def _damping_row(c, i, dcu, dcv, dcw, ur, vr, wr, p, q, r):  # pragma: no cover - compiled
+def _damping_row(c, i, dcu, dcv, dcw, ur, vr, wr, p, q, r):  # pragma: no cover - inlined
     """Row i of M_A d(nu_c)/dt + D nu_r for full matrices, summed in order."""
     a, d = _MA + 6 * i, _LIN + 6 * i
     return (c[a] * dcu + c[a + 1] * dcv + c[a + 2] * dcw + c[d] * ur + c[d + 1] * vr
@@ -285,8 +285,8 @@ def _compile():
     # other types raises TypeError instead of compiling a silent specialisation.
     # The RK4 loop is inlined where it is called (its arrays passed as their parts would
     # cost as much as its arithmetic); the derivative it calls four times is one function
-    # of scalars, called with the state and slopes in registers: inlined four times it
-    # compiled for a minute and ran no faster.
+    # of scalars, called with the state and slopes as scalars: inlining it four times makes
+    # the compilation about twenty times slower for no speed-up.
     inline = {'inline': 'always', 'nogil': True}
     _row = numba.njit(**inline)(_row)
     _product = numba.njit(**inline)(_product)
