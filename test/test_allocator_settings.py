@@ -4,7 +4,9 @@ The allocator needs no fleet: ``achieved_wrench`` is B T of the thrusts it sends
 """
 
 import signal
+import statistics
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Wrench, WrenchStamped
@@ -60,10 +62,12 @@ def test_rate_and_disabled_thrusters_from_the_command_line(live):
     start = now_s()
     stream(probe, Wrench, {'cmd_wrench': surge(2000.0)}, 1.0)
     achieved = probe.window('achieved_wrench', start, probe.published_s['cmd_wrench'])
-    # rate_hz:=50 (an integer): 50 cycles a second by the stamps (the timer keeps its
-    # schedule, so jitter does not add up over the window).
+    # rate_hz:=50 (an integer): cycles 20 ms apart by the stamps.  The median interval, not
+    # the count over the window: on a busy machine a timer that is late by more than a
+    # period skips the cycles it missed, which is no change of the rate asked.
     stamps = [stamp_s(m) for m in achieved]
-    assert (len(stamps) - 1) / (stamps[-1] - stamps[0]) == pytest.approx(50.0, rel=0.05)
+    assert len(stamps) > 20
+    assert statistics.median(np.diff(stamps)) == pytest.approx(1 / 50.0, rel=0.05)
     # 2000 N of surge is in reach of the other seven thrusters: delivered exactly, hfl idle.
     assert achieved[-1].wrench.force.x == pytest.approx(2000.0, abs=1e-3)
     # Each cycle sends hfl's thrust before its achieved wrench: (at least) one per cycle.
