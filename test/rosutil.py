@@ -16,6 +16,7 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile
 
 from installed import executable
@@ -239,3 +240,25 @@ def stream(probe: Probe, message_type, commands: dict, duration_s: float,
         next_time += period
         time.sleep(max(0.0, next_time - time.monotonic()))
     return sent
+
+
+def parameter_client(node: Node, remote: str, timeout: float = 30.0) -> AsyncParameterClient:
+    """An ``AsyncParameterClient`` of node ``remote`` that has had an answer: its services found
+    and one request (``list_parameters``) answered, asked again every 5 s until ``timeout``.
+
+    Finding the services is not enough: a request sent before the server has matched the
+    client's reply reader is answered to nobody (Fast DDS), which a busy machine makes likely.
+    """
+    client = AsyncParameterClient(node, remote)
+    deadline = time.monotonic() + timeout
+    assert client.wait_for_services(timeout_sec=timeout), f'{remote}: no parameter services'
+    while True:
+        future = client.list_parameters([], 1)
+        answer_by = min(time.monotonic() + 5.0, deadline)
+        while not future.done() and time.monotonic() < answer_by:
+            time.sleep(0.01)
+        if future.done():
+            return client
+        if time.monotonic() >= deadline:
+            raise AssertionError(f'{remote}: no answer from its parameter services within '
+                                 f'{timeout} s')

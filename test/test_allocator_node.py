@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Wrench, WrenchStamped
 from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
 
-from rosutil import Process, now_s, stamp_s, stream, wait_until
+from rosutil import Process, now_s, parameter_client, stamp_s, stream, wait_until
 
 from test_fleet_processes import wait_future
 
@@ -42,8 +41,7 @@ def test_surge_wrench_step_converges_and_survives_a_failure(probe, tmp_path):
         # hfl fails: the other three horizontals take over, still pure surge. Alone, hrl and
         # hrr (hfr cannot help without turning the wrench) reach 2 x 6000 N x cos 45 deg:
         # out of reach, so the direction is kept and the surge scaled to 8485 N.
-        client = AsyncParameterClient(probe, 'thrust_allocator')
-        assert client.wait_for_services(timeout_sec=20.0)
+        client = parameter_client(probe, 'thrust_allocator')
         results = wait_future(client.set_parameters([
             Parameter('disabled_thrusters', value=['hfl'])])).results
         assert results[0].successful
@@ -135,8 +133,7 @@ def test_in_the_fleet_the_allocator_follows_the_thrusters_run_time_limits(probe,
         probe.wait_for_subscribers('cmd_wrench')
         for node, parameter, value in (('thruster_hfl', 'max_thrust_N', 1000.0),
                                        ('thruster_hrr', 'enabled', False)):
-            client = AsyncParameterClient(probe, node)
-            assert client.wait_for_services(timeout_sec=20.0)
+            client = parameter_client(probe, node)
             result = wait_future(client.set_parameters([Parameter(parameter, value=value)]))
             assert result.results[0].successful, result.results[0].reason
         count = {name: len(probe.messages(f'thrusters/{name}/cmd_thrust'))

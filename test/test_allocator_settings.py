@@ -11,10 +11,9 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Wrench, WrenchStamped
 from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64
 
-from rosutil import Process, now_s, stamp_s, stream, wait_until
+from rosutil import Process, now_s, parameter_client, stamp_s, stream, wait_until
 from test_fleet_processes import wait_future
 
 
@@ -52,8 +51,7 @@ def live(allocator, probe):
     probe.wait_for('achieved_wrench', 5, timeout=30)
     probe.wait_for_subscribers('cmd_wrench')
     probe.wait_for_subscribers('cmd_wrench_stamped')
-    client = AsyncParameterClient(probe, 'thrust_allocator')
-    assert client.wait_for_services(timeout_sec=30.0)
+    client = parameter_client(probe, 'thrust_allocator')
     return probe, client
 
 

@@ -10,12 +10,11 @@ import yaml
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray
 
 from installed import executable
-from rosutil import Process, now_s, stamp_s, stream, wait_until
+from rosutil import Process, now_s, parameter_client, stamp_s, stream, wait_until
 
 
 def wait_future(future, timeout=10.0):
@@ -94,8 +93,7 @@ def test_use_sim_time_drives_the_physics_from_clock(probe, tmp_path):
 def test_parameters_have_ranges_and_bad_updates_say_why(probe, tmp_path):
     process = Process('thruster', '-p', 'thruster_name:=p1', log_dir=tmp_path)
     try:
-        client = AsyncParameterClient(probe, 'thruster')
-        assert client.wait_for_services(timeout_sec=20.0)
+        client = parameter_client(probe, 'thruster')
         described = wait_future(client.describe_parameters(['max_thrust_N', 'cmd_timeout_s']))
         limit = described.descriptors[0].floating_point_range[0]
         assert (limit.from_value, limit.to_value) == (1.0, 6000.0)

@@ -12,13 +12,12 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, Float64MultiArray
 
-from rosutil import Process, stream, wait_until
+from rosutil import Process, parameter_client, stream, wait_until
 from test_fleet_processes import wait_future
 from test_live_resim import outputs as thruster_outputs
 from test_recording import only_bag
@@ -94,8 +93,7 @@ def test_fleet_hpu_topics_diagnostics_scenario_and_resim(tmp_path, probe):
 
     try:
         probe.wait_for('hpu/state', 5, timeout=30)
-        client = AsyncParameterClient(probe, 'thruster_hrr')
-        assert client.wait_for_services(timeout_sec=20.0)
+        client = parameter_client(probe, 'thruster_hrr')
         # A bad value is refused with the reason, nothing changes.
         refused = wait_future(client.set_parameters(
             [Parameter('fault_leakage_factor', value=-2.0)])).results[0]

@@ -8,13 +8,12 @@ import pytest
 import yaml
 from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
-from rosutil import Process, now_s, stream, wait_until
+from rosutil import Process, now_s, parameter_client, stream, wait_until
 from test_fleet_processes import wait_future
 from thruster_sim.ros.markers import thruster_picture
 
@@ -146,10 +145,8 @@ def test_fleet_markers_rate_lengths_and_colours(probe, repo, tmp_path):
         stamp = stamp_ns(message.markers[0].header.stamp)
         thrust = {name: wrench_at(probe, name, stamp) for name in ('hfl', 'hrr')}
         # hfr disabled by its parameter: grey; the arrow scale changed at run time.
-        thruster = AsyncParameterClient(probe, 'thruster_hfr')
-        supervisor = AsyncParameterClient(probe, 'thruster_supervisor')
-        assert thruster.wait_for_services(timeout_sec=20.0)
-        assert supervisor.wait_for_services(timeout_sec=20.0)
+        thruster = parameter_client(probe, 'thruster_hfr')
+        supervisor = parameter_client(probe, 'thruster_supervisor')
         assert wait_future(thruster.set_parameters(
             [Parameter('enabled', value=False)])).results[0].successful
         result = wait_future(supervisor.set_parameters(

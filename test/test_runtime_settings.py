@@ -13,11 +13,10 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64, Float64MultiArray
 
 from installed import install_prefix
-from rosutil import Process, now_s, stream
+from rosutil import Process, now_s, parameter_client, stream
 from test_fleet_processes import wait_future
 from thruster_sim.fleet.telemetry import HYDRAULICS_FIELDS
 
@@ -46,8 +45,7 @@ def clients(fleet, probe):
 
     def client(node):
         if node not in made:
-            made[node] = AsyncParameterClient(probe, node)
-            assert made[node].wait_for_services(timeout_sec=30.0), node
+            made[node] = parameter_client(probe, node)
         return made[node]
     return client
 

@@ -10,10 +10,9 @@ import subprocess
 import pytest
 import yaml
 from rcl_interfaces.msg import ParameterType
-from rclpy.parameter_client import AsyncParameterClient
 
 from installed import executable
-from rosutil import Process
+from rosutil import Process, parameter_client
 from test_fleet_processes import wait_future
 
 def run(name, *ros_args, timeout=60):
@@ -99,8 +98,7 @@ def test_a_bad_value_in_a_params_file_is_one_line(tmp_path, ros):
 
 def get(probe, node, names):
     """The ParameterValue messages of ``names`` of ``node``, over ROS (GetParameters)."""
-    client = AsyncParameterClient(probe, node)
-    assert client.wait_for_services(timeout_sec=30.0), node
+    client = parameter_client(probe, node)
     return dict(zip(names, wait_future(client.get_parameters(names)).values))
 
 
