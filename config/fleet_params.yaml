@@ -121,7 +121,7 @@ thruster_hfl:
     fault_spool_stuck: false
     # Where a stuck spool stays (eq. 1 opening), within the type's spool travel. (-5 – 5 mm)
     fault_spool_position_mm: 0.0
-    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy (needs hpu:=true). (0 – 1000)
+    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy, no less (needs hpu:=true). (1 – 1000)
     fault_leakage_factor: 1.0
     # Fault: this share of the motor torque D_M p_L (eq. 5) is lost (needs hpu:=true). (0 – 100 %)
     fault_motor_efficiency_loss_pct: 0.0
@@ -153,7 +153,7 @@ thruster_hfr:
     fault_spool_stuck: false
     # Where a stuck spool stays (eq. 1 opening), within the type's spool travel. (-5 – 5 mm)
     fault_spool_position_mm: 0.0
-    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy (needs hpu:=true). (0 – 1000)
+    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy, no less (needs hpu:=true). (1 – 1000)
     fault_leakage_factor: 1.0
     # Fault: this share of the motor torque D_M p_L (eq. 5) is lost (needs hpu:=true). (0 – 100 %)
     fault_motor_efficiency_loss_pct: 0.0
@@ -185,7 +185,7 @@ thruster_hrl:
     fault_spool_stuck: false
     # Where a stuck spool stays (eq. 1 opening), within the type's spool travel. (-5 – 5 mm)
     fault_spool_position_mm: 0.0
-    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy (needs hpu:=true). (0 – 1000)
+    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy, no less (needs hpu:=true). (1 – 1000)
     fault_leakage_factor: 1.0
     # Fault: this share of the motor torque D_M p_L (eq. 5) is lost (needs hpu:=true). (0 – 100 %)
     fault_motor_efficiency_loss_pct: 0.0
@@ -217,7 +217,7 @@ thruster_hrr:
     fault_spool_stuck: false
     # Where a stuck spool stays (eq. 1 opening), within the type's spool travel. (-5 – 5 mm)
     fault_spool_position_mm: 0.0
-    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy (needs hpu:=true). (0 – 1000)
+    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy, no less (needs hpu:=true). (1 – 1000)
     fault_leakage_factor: 1.0
     # Fault: this share of the motor torque D_M p_L (eq. 5) is lost (needs hpu:=true). (0 – 100 %)
     fault_motor_efficiency_loss_pct: 0.0
@@ -249,7 +249,7 @@ thruster_vfl:
     fault_spool_stuck: false
     # Where a stuck spool stays (eq. 1 opening), within the type's spool travel. (-5 – 5 mm)
     fault_spool_position_mm: 0.0
-    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy (needs hpu:=true). (0 – 1000)
+    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy, no less (needs hpu:=true). (1 – 1000)
     fault_leakage_factor: 1.0
     # Fault: this share of the motor torque D_M p_L (eq. 5) is lost (needs hpu:=true). (0 – 100 %)
     fault_motor_efficiency_loss_pct: 0.0
@@ -281,7 +281,7 @@ thruster_vfr:
     fault_spool_stuck: false
     # Where a stuck spool stays (eq. 1 opening), within the type's spool travel. (-5 – 5 mm)
     fault_spool_position_mm: 0.0
-    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy (needs hpu:=true). (0 – 1000)
+    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy, no less (needs hpu:=true). (1 – 1000)
     fault_leakage_factor: 1.0
     # Fault: this share of the motor torque D_M p_L (eq. 5) is lost (needs hpu:=true). (0 – 100 %)
     fault_motor_efficiency_loss_pct: 0.0
@@ -313,7 +313,7 @@ thruster_vrl:
     fault_spool_stuck: false
     # Where a stuck spool stays (eq. 1 opening), within the type's spool travel. (-5 – 5 mm)
     fault_spool_position_mm: 0.0
-    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy (needs hpu:=true). (0 – 1000)
+    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy, no less (needs hpu:=true). (1 – 1000)
     fault_leakage_factor: 1.0
     # Fault: this share of the motor torque D_M p_L (eq. 5) is lost (needs hpu:=true). (0 – 100 %)
     fault_motor_efficiency_loss_pct: 0.0
@@ -345,7 +345,7 @@ thruster_vrr:
     fault_spool_stuck: false
     # Where a stuck spool stays (eq. 1 opening), within the type's spool travel. (-5 – 5 mm)
     fault_spool_position_mm: 0.0
-    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy (needs hpu:=true). (0 – 1000)
+    # Fault: internal leakage K_c + C_ic (eqs. 2-3) times this; 1: healthy, no less (needs hpu:=true). (1 – 1000)
     fault_leakage_factor: 1.0
     # Fault: this share of the motor torque D_M p_L (eq. 5) is lost (needs hpu:=true). (0 – 100 %)
     fault_motor_efficiency_loss_pct: 0.0

@@ -386,7 +386,7 @@ def _apply_random_faults(model, rng):
     for i in rng.choice(model.count, size=model.count // 3, replace=False):
         kind = rng.choice(['valve_gain_loss', 'leakage_factor', 'efficiency_loss', 'off',
                            'spool_stuck_m'])
-        value = {'valve_gain_loss': rng.uniform(0, 1), 'leakage_factor': rng.uniform(0, 5),
+        value = {'valve_gain_loss': rng.uniform(0, 1), 'leakage_factor': rng.uniform(1, 5),
                  'efficiency_loss': rng.uniform(0, 0.5), 'off': 1.0,
                  'spool_stuck_m': rng.uniform(-5e-3, 5e-3)}[kind]
         model.set_thruster_fault(int(i), str(kind), float(value))

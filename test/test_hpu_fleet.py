@@ -175,6 +175,27 @@ def test_bad_fault_settings_are_refused_and_change_nothing(quantum):
         FleetSystem(quantum, [{'fault_leakage_factor': 3.0}] + [{}] * 7, hpu=False)
 
 
+def test_a_leakage_factor_below_1_is_refused(quantum):
+    """The leakage fault multiplies K_c + C_ic by k, the increase acting as C_ic (docs/HPU.md).
+    Both types have C_ic = 0 (Table 1's C_tc blank), so k < 1 would mean C_ic = (k - 1) K_c < 0:
+    a motor that makes oil from its pressure difference, whose flow limit of eq. 3 (D_M w +
+    C_ic p_L = Q_max) has no real root above some speed.  Refused with the range where the
+    setting enters, the model's too, and nothing changes; k = 1 (healthy) is taken."""
+    system = _fleet(quantum, [2.0] * 8)
+    for value in (0.5, 0.0, 0.999):
+        with pytest.raises(SettingError, match='fault_leakage_factor'):
+            system.change_settings(1, {'fault_leakage_factor': value}, 0)
+        assert 'fault_leakage_factor' in system.check_settings(1, {'fault_leakage_factor': value})
+    assert system.check_settings(1, {'fault_leakage_factor': 1}) is None
+    with pytest.raises(SettingError, match='fault_leakage_factor'):
+        FleetSystem(quantum, [{'fault_leakage_factor': 0.5}] + [{}] * 7)
+    model = system.supply
+    with pytest.raises(ValueError, match='leakage_factor'):
+        model.set_thruster_fault(1, 'leakage_factor', 0.5)
+    snapshot = system.advance_to(S)[-1]
+    assert snapshot.faults == ()
+
+
 def test_the_supply_alone_with_a_held_draw_settles_on_the_pumps_characteristic(quantum):
     """step_supply (the supervisor's HPU for remote thrusters): the closed forms of (H1)-(H2).
 

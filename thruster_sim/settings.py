@@ -249,7 +249,7 @@ SETTINGS: tuple[Setting, ...] = (
             "opening), within the type's spool travel.", _THRUSTER, unit='mm',
             minimum=-5.0, maximum=5.0),
     Setting('fault_leakage_factor', FLOAT, 1.0, 'Fault: internal leakage K_c + C_ic (eqs. '
-            '2-3) times this; 1: healthy (needs hpu:=true).', _THRUSTER, minimum=0.0,
+            '2-3) times this; 1: healthy, no less (needs hpu:=true).', _THRUSTER, minimum=1.0,
             maximum=1000.0),
     Setting('fault_motor_efficiency_loss_pct', FLOAT, 0.0, 'Fault: this share of the motor '
             'torque D_M p_L (eq. 5) is lost (needs hpu:=true).', _THRUSTER, unit='%',

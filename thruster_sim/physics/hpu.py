@@ -122,7 +122,7 @@ def hpu_parameters_from_mapping(mapping: Any, source: str = '<mapping>') -> HpuP
 THRUSTER_FAULTS = {
     'valve_gain_loss': 0.0,     # fraction 0..1 of the servo-valve gain K_sv (eq. 1) lost
     'spool_stuck_m': math.nan,  # the spool stays at this opening (m); NaN: free
-    'leakage_factor': 1.0,      # >= 0: multiplies the leakage K_c + C_ic (eqs. 2-3)
+    'leakage_factor': 1.0,      # >= 1: multiplies the leakage K_c + C_ic (eqs. 2-3)
     'efficiency_loss': 0.0,     # fraction 0..1 of the motor torque D_M p_L (eq. 5) lost
     'thrust_loss': 0.0,         # fraction 0..1 of the propeller thrust (eq. 7) lost
     'off': 0.0,                 # 1: the valve closes, whatever the command
@@ -337,7 +337,7 @@ class SuppliedThrusterModel:
             self._apply_controls()
             return
         limits = {'valve_gain_loss': (0.0, 1.0), 'efficiency_loss': (0.0, 1.0),
-                  'thrust_loss': (0.0, 1.0), 'leakage_factor': (0.0, 1e6), 'off': (0.0, 1.0)}
+                  'thrust_loss': (0.0, 1.0), 'leakage_factor': (1.0, 1e6), 'off': (0.0, 1.0)}
         self._check(kind, THRUSTER_FAULTS, index, self.count, value)
         if kind == 'spool_stuck_m':
             limit = self.parameters[index].spool_travel_limit_m
