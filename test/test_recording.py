@@ -178,6 +178,67 @@ def test_a_local_topic_published_from_another_process_too_is_recorded_once(tmp_p
     same_in_window(of_hfl(diagnostics), of_hfl(probe.messages('/diagnostics')), 2)
 
 
+def test_a_latched_local_topic_another_node_publishes_too_is_recorded_once(tmp_path, ros):
+    """fault_events is latched (transient local): the supervisor's own events are written
+    from its bytes until a node outside the recorder's LocalTopics (a thruster process)
+    publishes on it; the recorder's DDS subscription from then on is handed the latched
+    history of both, the supervisor's events it wrote already among them.  Each message in
+    the bag once: 3 of the supervisor before and 1 after, 2 of the other node before and 1
+    after."""
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+
+    from thruster_sim.ros.fleet_events import settings_event
+    from thruster_sim.ros.interfaces import fleet_qos
+    from thruster_sim.ros.local_topics import LocalTopics
+    from thruster_sim.ros.recorder import BagRecorder, RecorderSettings
+    from thruster_sim.topics import FAULT_EVENTS
+
+    supervisor, other = Node('latched_supervisor'), Node('latched_thruster')
+    executor = EventsExecutor()
+    for node in (supervisor, other):
+        executor.add_node(node)
+    local = LocalTopics(supervisor)
+    events = local.publisher(FAULT_EVENTS)
+    bags = tmp_path / 'bags'
+    recorder = BagRecorder(supervisor, RecorderSettings(directory=bags,
+                                                        topics=['/fault_events']),
+                           local=[local])
+    try:
+        def spin_until(condition, what):
+            wait_until(lambda: executor.spin_once(timeout_sec=0.02) or condition(), 30, what)
+
+        spin_until(lambda: '/fault_events' in recorder.topics, 'the recorder took the topic')
+        for k in range(3):
+            events.publish(settings_event('/latched_supervisor', {'k': k}, (k + 1) * 10 ** 9))
+        assert recorder.message_count == 3      # written from the publisher's bytes
+        foreign = other.create_publisher(type(settings_event('', {}, 0)), '/fault_events',
+                                         fleet_qos(FAULT_EVENTS.qos))
+        for k in range(2):
+            foreign.publish(settings_event('/latched_thruster', {'k': k}, (k + 1) * 10 ** 9))
+        spin_until(lambda: not recorder.topics['/fault_events'].local,
+                   'the recorder subscribed through DDS')
+        # One more of each: each writer's history comes before its live messages.
+        events.publish(settings_event('/latched_supervisor', {'k': 3}, 4 * 10 ** 9))
+        foreign.publish(settings_event('/latched_thruster', {'k': 2}, 3 * 10 ** 9))
+        spin_until(lambda: recorder.message_count >= 7,
+                   lambda: f'{recorder.message_count} of 7 messages recorded')
+    finally:
+        recorder.close()
+        executor.shutdown()
+        for node in (supervisor, other):
+            node.destroy_node()
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    recorded = []
+    with AnyReader([only_bag(bags)], default_typestore=typestore) as reader:
+        for connection, _, raw in reader.messages():
+            message = reader.deserialize(raw, connection.msgtype)
+            recorded += [(s.name, s.values[0].value) for s in message.status]
+    assert sorted(recorded) == sorted(
+        [('/latched_supervisor', str(k)) for k in range(4)]
+        + [('/latched_thruster', str(k)) for k in range(3)]), recorded
+
+
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL])
 def test_signals_close_the_bag_or_leave_it_readable(tmp_path, probe, sig):
     fleet, bags = start_recording_fleet(tmp_path, probe, '-p', 'record_flush_interval_s:=0.5')

@@ -14,7 +14,9 @@ A ``LocalPublisher`` serialises each message once, publishes the bytes and the r
 writes the same bytes, with the publishing time as log time (lossless by construction, and
 the process does not receive what it sends); such a topic gets no subscription.  Should a
 publisher in another node appear on it, the recorder subscribes to it from then on like to
-any other topic, and the local publisher publishes plainly, so nothing is recorded twice.
+any other topic, and the local publisher publishes plainly, so nothing is recorded twice
+(on a latched topic the new subscription is handed the local publishers' history too: what
+was written from their bytes already is not written again).
 A ``ReceivedTap`` puts the bytes a node of the process received in the bag with the time the
 node hands the command to the fleet system, so that a re-simulation sees each command at the
 very time the live system applied it; such a topic gets no subscription of the recorder's.
@@ -31,6 +33,7 @@ from __future__ import annotations
 
 import fnmatch
 import shutil
+from collections import Counter, deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -56,6 +59,9 @@ class _Topic:
     connection: object
     local: bool = False                 #: written by LocalPublisher, not received through DDS
     received: bool = False              #: written by a ReceivedTap of a subscribing node
+    #: a latched local topic: the bytes its LocalPublishers wrote, as many as their histories
+    #: keep (what a DDS subscription made later is handed again)
+    written_locally: deque | None = None
 
 
 @dataclass
@@ -176,8 +182,8 @@ class BagRecorder:
                         and self.node.count_publishers(topic) > len(self._local[topic][0])
                         and self._foreign_publishers(topic)):
                     # Another process publishes here too: from now on record it through DDS.
-                    self._subscribe(topic, entry, message_class(entry.connection.msgtype))
                     entry.local = False
+                    self._subscribe(topic, entry, message_class(entry.connection.msgtype))
                     self.node.get_logger().info(
                         f'recording {topic} through DDS: it has publishers in other processes')
                 continue
@@ -216,6 +222,9 @@ class BagRecorder:
         local = self._local.get(topic)
         if local is not None and not self._foreign_publishers(topic):
             entry.local = True
+            qos = [publisher.publisher.qos_profile for publisher in local[1]]
+            if all(int(q.durability) == int(DurabilityPolicy.TRANSIENT_LOCAL) for q in qos):
+                entry.written_locally = deque(maxlen=sum(q.depth for q in qos))
             for publisher in local[1]:
                 publisher.entry = entry
             return
@@ -236,8 +245,18 @@ class BagRecorder:
                                       else ReliabilityPolicy.BEST_EFFORT),
                          durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
                                      else DurabilityPolicy.VOLATILE))
-        self._subscriptions[topic] = self.node.create_subscription(
-            cls, topic, lambda data, e=entry: self.write(e, data), qos, raw=True)
+        written = Counter(entry.written_locally or ()) if latched else Counter()
+        entry.written_locally = None
+
+        def take(data: bytes) -> None:
+            if written and data in written:     # handed again from a local history
+                written[data] -= 1
+                if not written[data]:
+                    del written[data]
+                return
+            self.write(entry, data)
+        self._subscriptions[topic] = self.node.create_subscription(cls, topic, take, qos,
+                                                                   raw=True)
 
     def write(self, entry: _Topic, data: bytes, log_time_ns: int | None = None) -> None:
         """Write one serialized message of ``entry``'s topic (log time default: now)."""
@@ -245,6 +264,8 @@ class BagRecorder:
             return
         if log_time_ns is None:
             log_time_ns = self._clock.now().nanoseconds
+        if entry.written_locally is not None:
+            entry.written_locally.append(data)
         try:
             self.writer.write(entry.connection, log_time_ns, data)
         except OSError as error:
