@@ -54,7 +54,6 @@ faults:
   - {t_s: 2.5, hpu_pump_flow_loss_pct: 0}
   - {t_s: 2.5, thruster: hfl, fault_valve_gain_loss_pct: 0}
 """
-SCENARIO_END_S = 3.0
 #: (id, node, the fault's settings, the settings that clear it); the faults of docs/HPU.md.
 FAULTS = [
     ('valve_gain_loss', 'hfl', {'fault_valve_gain_loss_pct': 40.0},
@@ -182,6 +181,7 @@ class SplitFleet:
         scenario.write_text(SCENARIO)
         probe.listen(FluidPressure, 'hpu/supply_pressure')
         probe.listen(DiagnosticArray, '/diagnostics')
+        probe.listen(DiagnosticArray, '/fault_events')
         # What the test reads back, so that recording does not add to the load.
         self.supervisor = self._start(
             'supervisor', '-p', f'layout:={self.layout_file}', '-p', 'hpu:=true', '-p',
@@ -192,10 +192,24 @@ class SplitFleet:
         self.first_supply_s = stamp_s(first)
         self.clients[None] = parameter_client(probe, 'thruster_supervisor', timeout=60)
         self.command()
-        # The scenario is over (and the thrusters back at the healthy steady state) before
-        # the first fault of the tests.
-        probe.wait_for_stamp('hpu/supply_pressure', self.first_supply_s + SCENARIO_END_S + 2.0,
-                             timeout=60)
+        # The scenario is over (its last entries on fault_events: it starts once the
+        # supervisor reaches every thruster it names, seconds later under load) and the
+        # thrusters back at the healthy steady state before the first fault of the tests.
+        ends = wait_until(self._scenario_ends, 90, "the scenario's last entries on fault_events")
+        probe.wait_for_stamp('hpu/supply_pressure', max(ends) + 2.0, timeout=60)
+
+    def _scenario_ends(self) -> list[float] | None:
+        """The stamps of the scenario's last HPU and hfl entries on fault_events, once both
+        are there."""
+        last = {SUPERVISOR: {'hpu_pump_flow_loss_pct': '0.0'},
+                '/thruster_hfl': {'fault_valve_gain_loss_pct': '0.0'}}
+        found = {}
+        for message in self.probe.messages('/fault_events'):
+            for status in message.status:
+                values = {v.key: v.value for v in status.values}
+                if status.message == EVENT_MESSAGE and last.get(status.name) == values:
+                    found[status.name] = stamp_s(message)
+        return list(found.values()) if len(found) == len(last) else None
 
     def _start(self, name: str, *args: str) -> Process:
         process = Process(name, *args, log_dir=self.tmp_path)
@@ -330,17 +344,20 @@ def test_the_faults_and_the_scenario_are_in_the_supervisors_bag(split):
         assert len(started) == 1 and started[0][0] < split.first_supply_s, (name, started)
     # Every change set through a parameter service: its node, its values, stamped with a
     # time within its request and the answer.
+    by_tests = []
     for node, changes, before, after in split.changes:
         wanted = {k: _text(v) for k, v in changes.items()}
         matches = [e for e in events if e[1] == node and e[2] == wanted
                    and before - 0.001 <= e[0] <= after + 0.001]
         assert len(matches) == 1, (node, wanted, before, after,
                                    [e for e in events if e[1] == node])
-    # The scenario: the HPU's entries exactly 1.5 s apart on the supervisor's grid, hfl's
-    # at the first supervisor tick at or after its time, plus the DDS latency.
-    hpu = [e for e in events if e[1] == SUPERVISOR and e[0] < split.first_supply_s + 4.0]
-    hfl = [e for e in events if e[1] == '/thruster_hfl' and 'cmd_timeout_s' not in e[2]
-           and e[0] < split.first_supply_s + 4.0]
+        by_tests += matches
+    # The scenario (every other event): the HPU's entries exactly 1.5 s apart on the
+    # supervisor's grid, hfl's at the first supervisor tick at or after its time, plus the
+    # DDS latency.
+    scenario = [e for e in events if e not in by_tests and 'cmd_timeout_s' not in e[2]]
+    hpu = [e for e in scenario if e[1] == SUPERVISOR]
+    hfl = [e for e in scenario if e[1] == '/thruster_hfl']
     assert [e[2] for e in hpu] == [{'hpu_pump_flow_loss_pct': '60.0'},
                                    {'hpu_pump_flow_loss_pct': '0.0'}], hpu
     assert hpu[1][0] - hpu[0][0] == pytest.approx(1.5, abs=1e-6)

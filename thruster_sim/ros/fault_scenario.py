@@ -10,7 +10,9 @@ recorded on ``fault_events`` as any other change.
 
 ``RemoteFaultScenario`` is the same for a ``supervisor`` whose thrusters run in other
 processes: the file is checked against the layout's schema (``fleet.scenario.LayoutChecks``);
-the entries count from the supervisor's first tick of ``PERIOD_S``.  The HPU's go to its
+the entries count from the supervisor's first tick of ``PERIOD_S`` at which the parameter
+service of every thruster the scenario names is there (DDS discovery takes seconds under
+load; at most ``WAIT_FOR_THRUSTERS_S``, then it starts without those missing).  The HPU's go to its
 ``RemoteHpu`` ``HPU_LEAD_S`` ahead, acting at their own times on its grid (a late tick does
 not move them, unless the HPU has stepped past them); a thruster's go, at the first tick at
 or after their time, through the parameter service of the node ``thruster_<name>``, which
@@ -78,6 +80,8 @@ class RemoteFaultScenario:
     PERIOD_S = 0.01
     #: The HPU's entries are handed to it this long before they act.
     HPU_LEAD_S = 0.1
+    #: How long the start waits for the parameter services of the thrusters it names.
+    WAIT_FOR_THRUSTERS_S = 30.0
 
     def __init__(self, host: Node, hpu=None) -> None:
         """Read the scenario file; StartupError naming the entry it cannot use."""
@@ -91,13 +95,14 @@ class RemoteFaultScenario:
         self.thruster_schedule = ScenarioSchedule([e for e in events if e.thruster is not None])
         self.clients = {name: AsyncParameterClient(host, f'thruster_{name}')
                         for name in sorted({e.thruster for e in self.thruster_schedule.events})}
+        self._first_tick_ns: int | None = None
         self._timer = host.create_timer(self.PERIOD_S, guarded_callback(
             host, self._tick, 'RemoteFaultScenario._tick'))
 
     def _tick(self) -> None:
         now = self.host.get_clock().now().nanoseconds
-        for schedule in (self.hpu_schedule, self.thruster_schedule):
-            schedule.start(now)
+        if self.hpu_schedule.start_ns is None and not self._start(now):
+            return
         # Never in the HPU's past: where its steps have got to (its ticks may run late too).
         stepped = None if self.hpu is None else self.hpu.unit.time_ns
         for time_ns, event in self.hpu_schedule.due(now + round(self.HPU_LEAD_S * 1e9),
@@ -109,6 +114,26 @@ class RemoteFaultScenario:
             self._send(event)
         if self.hpu_schedule.finished and self.thruster_schedule.finished:
             self._timer.cancel()
+
+    def _start(self, now: int) -> bool:
+        """Start the entries' clock at ``now`` once every named thruster's parameter service
+        is there, or ``WAIT_FOR_THRUSTERS_S`` after the first tick; whether it started."""
+        if self._first_tick_ns is None:
+            self._first_tick_ns = now
+        missing = [name for name, client in self.clients.items()
+                   if not client.services_are_ready()]
+        if missing and now - self._first_tick_ns < self.WAIT_FOR_THRUSTERS_S * 1e9:
+            return False
+        for schedule in (self.hpu_schedule, self.thruster_schedule):
+            schedule.start(now)
+        if not (self.hpu_schedule.events or self.thruster_schedule.events):
+            return True
+        waited = (now - self._first_tick_ns) * 1e-9
+        self.host.get_logger().info(
+            f'fault scenario started ({waited:.2f} s after the first tick'
+            + (f'; without {", ".join(f"thruster_{n}" for n in missing)}: no parameter '
+               f'service after {self.WAIT_FOR_THRUSTERS_S:g} s)' if missing else ')'))
+        return True
 
     def _send(self, event) -> None:
         client = self.clients[event.thruster]
