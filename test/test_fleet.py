@@ -15,7 +15,7 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from rosutil import Process, now_s, stamp_s, stream, wait_until
+from rosutil import Process, now_s, stamp_s, stream, stream_until, wait_until
 from thruster_sim.layout import load_layout
 from thruster_sim.fleet.telemetry import HYDRAULICS_FIELDS, decode_limits
 
@@ -260,12 +260,31 @@ def test_out_of_range_command_is_saturated_and_flagged(quantum):
     stream(quantum, Float64, thrust_command(['hrl'], 0.0), duration_s=0.3)
 
 
-def settle_body(probe, commands, duration_s=1.6):
-    """Stream ``commands``; the body wrench at the end, and each thruster's of that tick."""
+#: A thrust has settled when its last SETTLED_TICKS thrust_wrench are within SETTLED_N of each
+#: other and within 2 % of the command (each command here is within the thruster's range).
+SETTLED_TICKS, SETTLED_N = 10, 1.0
+
+
+def settle_body(probe, commands, min_s=1.6):
+    """Stream ``commands`` (at least ``min_s``) until every commanded thruster's thrust has
+    settled at its command (the rate limit and the lags take about a second of the fleet's
+    time; a loaded machine may hand it the commands later); the body wrench of a tick after
+    that, and each thruster's of that tick."""
     since = now_s()
-    stream(probe, Float64, commands, duration_s=duration_s)
-    end = min(probe.published_s[topic] for topic in commands)
-    last = probe.window('body_wrench', since, end)[-1]
+    targets = {topic.split('/')[1]: message.data for topic, message in commands.items()}
+
+    def settled():
+        for name, target in targets.items():
+            forces = [m.wrench.force.x for m in
+                      probe.messages(f'thrusters/{name}/thrust_wrench')[-SETTLED_TICKS:]
+                      if stamp_s(m) >= since]
+            if (len(forces) < SETTLED_TICKS or max(forces) - min(forces) > SETTLED_N
+                    or abs(forces[-1] - target) > 0.02 * abs(target) + SETTLED_N):
+                return False
+        return True
+    stream_until(probe, Float64, commands, settled, min_s=min_s,
+                 what=f'the thrusts {targets} settled')
+    last = probe.messages('body_wrench')[-1]
     body = last.wrench
     # The fleet sums one tick's wrenches: the thrusters' of the body wrench's stamp.
     tick = stamp_s(last)
