@@ -122,6 +122,8 @@ def record_results(benchmark: str, figures: dict, targets: dict | None = None, *
     now = datetime.datetime.now(datetime.timezone.utc)
     commit = head_commit()
     numbers = {name: _number(value) for name, value in figures.items()}
+    for name in targets or {}:
+        numbers.setdefault(name, None)      # a target of a part not run: not measured
     verdicts = {}
     for name, (sense, limit) in (targets or {}).items():
         value = numbers.get(name)

@@ -30,7 +30,8 @@ def head() -> str:
 
 def test_runs_are_appended_to_the_file_of_their_date_and_commit(tmp_path):
     first = benchutil.record_results('bench_x', {'a_us': 3.0, 'b_x': math.nan, 'c': None},
-                                     {'a_us': ('<=', 2.0), 'b_x': ('>=', 1.0)},
+                                     {'a_us': ('<=', 2.0), 'b_x': ('>=', 1.0),
+                                      'd_x': ('>=', 5.0)},        # d: its part not run
                                      directory=tmp_path)
     second = benchutil.record_results('bench_y', {'a_us': 1.5}, {'a_us': ('>=', 1.0)},
                                       quick=True, info={'against': 'abc1234'},
@@ -42,9 +43,10 @@ def test_runs_are_appended_to_the_file_of_their_date_and_commit(tmp_path):
     assert (results['schema'], results['date'], results['commit']) == (1, today, head())
     one, two = results['runs']
     assert (one['benchmark'], two['benchmark']) == ('bench_x', 'bench_y')
-    assert one['figures'] == {'a_us': 3.0, 'b_x': None, 'c': None}
+    assert one['figures'] == {'a_us': 3.0, 'b_x': None, 'c': None, 'd_x': None}
     assert one['targets'] == {'a_us': {'sense': '<=', 'limit': 2.0, 'met': False},
-                              'b_x': {'sense': '>=', 'limit': 1.0, 'met': None}}
+                              'b_x': {'sense': '>=', 'limit': 1.0, 'met': None},
+                              'd_x': {'sense': '>=', 'limit': 5.0, 'met': None}}
     assert two['targets']['a_us']['met'] is True
     assert (one['quick'], two['quick'], two['info']) == (False, True, {'against': 'abc1234'})
     assert one['ended_utc'] <= two['ended_utc']
