@@ -70,7 +70,7 @@ thruster_supervisor:
     initial_yaw_rad: 0.0
     # Feed the thrusters from the layout's hydraulic power unit (pump, supply line, relief: docs/HPU.md); false, or a layout without hpu:, gives every valve the paper's constant supply. (read-only)
     hpu: true
-    # YAML file of time-tagged faults (docs/HPU.md), applied from the fleet's start (supervisor: its first tick; a thruster's entries go to the node thruster_<name>); empty: none. (read-only)
+    # YAML file of time-tagged faults (docs/HPU.md), applied from the fleet's start (supervisor: from when it reaches every thruster the file names; a thruster's entries go to the node thruster_<name>); empty: none. (read-only)
     fault_scenario: ""
     # Flow the other consumers (manipulators, tools) take at rated pressure, an orifice (needs hpu:=true). (0 – 10000 L/min)
     hpu_other_demand_L_per_min: 0.0

@@ -351,8 +351,9 @@ SETTINGS: tuple[Setting, ...] = (
             f'other processes: publish {SUPPLY_PRESSURE.name}, take their draw from their '
             'hydraulics (docs/HPU.md).', ('supervisor@supervisor',), read_only=True),
     Setting('fault_scenario', STRING, '', 'YAML file of time-tagged faults (docs/HPU.md), '
-            "applied from the fleet's start (supervisor: its first tick; a thruster's entries "
-            'go to the node thruster_<name>); empty: none.', ('supervisor',), read_only=True),
+            "applied from the fleet's start (supervisor: from when it reaches every thruster "
+            "the file names; a thruster's entries go to the node thruster_<name>); empty: "
+            'none.', ('supervisor',), read_only=True),
     Setting('hpu_other_demand_L_per_min', FLOAT, HPU_OTHER_DEMAND, 'Flow the other consumers '
             '(manipulators, tools) take at rated pressure, an orifice (needs hpu:=true).',
             ('supervisor',), unit='L/min', minimum=0.0, maximum=10000.0),
